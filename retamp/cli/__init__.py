@@ -1,0 +1,1 @@
+"""The ``retamp`` console script."""

@@ -1,0 +1,26 @@
+"""Entry point of the ``retamp`` console script."""
+
+from __future__ import annotations
+
+import typer
+
+from retamp import __version__
+from retamp.cli import scene
+
+app = typer.Typer(
+    name="retamp",
+    help="Dataset generation for multi-robot task and motion re-planning.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+app.add_typer(scene.app, name="scene")
+
+
+@app.command("version")
+def version() -> None:
+    """Print the retamp version."""
+    typer.echo(__version__)
+
+
+if __name__ == "__main__":
+    app()
