@@ -15,6 +15,7 @@ from pydantic import Field, field_validator, model_validator
 from schemas.geometry import Bounds, BoxSize, Frozen, Joints6, Obstacle, Pose
 
 SCHEMA_VERSION = 1
+"""Version of the SceneConfig layout; a file of another version is refused."""
 MAX_ROBOTS = 6
 MAX_OBJECTS = 8
 
@@ -81,7 +82,7 @@ class ObjectConfig(Frozen):
 class SceneConfig(Frozen):
     """An initial configuration of the robot-object system."""
 
-    schema_version: Literal[1] = SCHEMA_VERSION
+    schema_version: Literal[1] = 1
     family: Family
     seed: int | None = Field(default=None, ge=0, lt=2**63)
     robots: list[RobotConfig] = Field(min_length=1, max_length=MAX_ROBOTS)

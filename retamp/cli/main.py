@@ -6,6 +6,7 @@ import typer
 
 from retamp import __version__
 from retamp.cli import scene
+from retamp.cli.demo import demo
 
 app = typer.Typer(
     name="retamp",
@@ -14,6 +15,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.add_typer(scene.app, name="scene")
+app.command("demo")(demo)
 
 
 @app.command("version")

@@ -53,7 +53,8 @@ def _records(raw: Any, what: str, default_prefix: str) -> list[tuple[str, Mappin
     return out
 
 
-def _vector(rec: Mapping[str, Any], key: str, n: int, where: str, default: Any = None) -> tuple[float, ...]:
+def _vector(rec: Mapping[str, Any], key: str, n: int, where: str, default: Any = None) -> Any:
+    """``n`` floats from ``rec[key]`` as a tuple (typed loosely: pydantic checks the shape)."""
     value = rec.get(key, default)
     if value is None:
         raise InvalidInputError(f"{where}: missing field {key!r} ({n} numbers)")
@@ -66,7 +67,7 @@ def _vector(rec: Mapping[str, Any], key: str, n: int, where: str, default: Any =
     return tuple(float(x) for x in arr)
 
 
-def _vmax(rec: Mapping[str, Any], where: str) -> tuple[float, ...] | None:
+def _vmax(rec: Mapping[str, Any], where: str) -> Any:
     if "vmax" not in rec:
         return None
     value = rec["vmax"]

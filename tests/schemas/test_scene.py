@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from typing import Any
@@ -137,7 +138,5 @@ def test_random_valid_scenes_round_trip(
 def test_arbitrary_garbage_gives_a_validation_error_never_a_crash(field: str, value: Any) -> None:
     raw = _raw()
     raw["objects"][0][field] = value
-    try:
+    with contextlib.suppress(ValidationError):
         SceneConfig.model_validate(raw)
-    except ValidationError:
-        pass
