@@ -35,7 +35,7 @@ class Task(Frozen):
 class Sequence(Frozen):
     """A serialized list of tasks: it encodes both the assignment and the priority order."""
 
-    tasks: list[Task] = Field(min_length=1, max_length=MAX_OBJECTS)
+    tasks: tuple[Task, ...] = Field(min_length=1, max_length=MAX_OBJECTS)
 
     @model_validator(mode="after")
     def _one_task_per_object(self) -> Sequence:

@@ -90,13 +90,13 @@ class SequenceSpace:
         """Every valid sequence, orders outermost, deterministic."""
         for order in itertools.permutations(self.objects):
             for choice in itertools.product(*(self.options[o] for o in order)):
-                yield Sequence(tasks=list(choice))
+                yield Sequence(tasks=tuple(choice))
 
     def random(self, rng: np.random.Generator) -> Sequence:
         order = list(self.objects)
         rng.shuffle(order)
         tasks = [self.options[o][int(rng.integers(len(self.options[o])))] for o in order]
-        return Sequence(tasks=tasks)
+        return Sequence(tasks=tuple(tasks))
 
     def neighbours(self, seq: Sequence) -> list[Sequence]:
         """Reassign one task, swap two tasks, or switch one task between pick and handover."""
@@ -105,11 +105,11 @@ class SequenceSpace:
         for i, task in enumerate(tasks):
             for alt in self.options[task.object]:
                 if alt != task:
-                    out.append(Sequence(tasks=[*tasks[:i], alt, *tasks[i + 1 :]]))
+                    out.append(Sequence(tasks=(*tasks[:i], alt, *tasks[i + 1 :])))
         for i, j in itertools.combinations(range(len(tasks)), 2):
             swapped = list(tasks)
             swapped[i], swapped[j] = swapped[j], swapped[i]
-            out.append(Sequence(tasks=swapped))
+            out.append(Sequence(tasks=tuple(swapped)))
         return out
 
 
