@@ -55,6 +55,7 @@ import numpy as np
 
 from retamp.errors import AssetError, InvalidInputError
 from schemas import ObjectConfig, Obstacle, RobotConfig, SceneConfig
+from services.kinematics import TOOL_OFFSET
 from services.scenes import assets
 
 __all__ = [
@@ -84,8 +85,6 @@ ARM_JOINTS = (
     "wrist_3_joint",
 )
 ARM_ACTUATORS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
-TOOL_OFFSET: dict[str, float] = {"vacuum": 0.104, "gripper": 0.169}
-"""Distance (m) from the UR5e flange (``attachment_site``) to the end-effector point, along its +z."""
 FINGER_AXIS = (1.0, 0.0, 0.0)
 """The axis of the ``ee`` frame along which the 2F-85 fingers close (checked by a test)."""
 START_KEY = "start"
