@@ -1,0 +1,163 @@
+"""State validity against MuJoCo's exact geometry, for one robot among robots already planned.
+
+Slower than the compiled sphere model (tens of microseconds a state) but exact; the OMPL baseline planner
+uses it, and it is the reference the fast model is measured against.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from schemas import SceneConfig
+from services.kinematics.frames import ee_world
+from services.kinematics.transforms import matrix_to_pose
+from services.planning.tracks import PlanState
+from services.planning.trajectory import NOT_HELD
+from services.planning.world_state import ObjectTimeline
+from services.scenes.builder import build
+
+Array = NDArray[np.float64]
+CLEARANCE = 0.002
+"""Contacts closer than this (m) count as collisions while planning: a margin over exact touching."""
+
+_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+
+
+class MjChecker:
+    """Answers "is robot r at q, at time t, free?" with the other robots and objects where the plan puts them."""
+
+    def __init__(self, scene: SceneConfig) -> None:
+        self.scene = scene
+        self.model = build(scene, visual=False)
+        self.model.geom_margin[:] = CLEARANCE
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.robot_qpos = [
+            np.array([int(m.jnt_qposadr[m.joint(f"{r.id}/{j}_joint").id]) for j in _JOINTS]) for r in scene.robots
+        ]
+        self.object_qpos = [int(m.jnt_qposadr[m.joint(f"object/{o.id}/free").id]) for o in scene.objects]
+        n_r = len(scene.robots)
+        body_robot = np.full(m.nbody, -1)
+        tool = np.zeros(m.nbody, bool)
+        for i, r in enumerate(scene.robots):
+            for b in range(m.nbody):
+                if m.body(b).name.startswith(f"{r.id}/"):
+                    body_robot[b] = i
+            root = m.body(f"{r.id}/wrist_3_link").id
+            for b in range(m.nbody):
+                anc = b
+                while anc > 0 and anc != root:
+                    anc = int(m.body_parentid[anc])
+                tool[b] = tool[b] or anc == root
+        self.geom_robot = body_robot[m.geom_bodyid]
+        self.geom_tool = tool[m.geom_bodyid]
+        names = {f"object/{o.id}": k for k, o in enumerate(scene.objects)}
+        self.geom_object = np.array([names.get(m.geom(g).name, -1) for g in range(m.ngeom)])
+        self.geom_support = np.array(
+            [m.geom(g).name == "floor" or m.geom(g).name.startswith("obstacle/") for g in range(m.ngeom)]
+        )
+        self.geom_wall = np.array([m.geom(g).name.startswith("wall/") for g in range(m.ngeom)])
+        self.n_robots = n_r
+        self.state: PlanState | None = None
+        self.checks = 0
+        self._grid: Array | None = None
+        self._held: NDArray[np.int64] | None = None
+        self._objects: ObjectTimeline | None = None
+
+    def reset(self, state: PlanState) -> None:
+        """Plan against ``state``: the tracks of every robot and the object events so far."""
+        self.state = state
+        steps = state.horizon() + 1
+        self._grid, self._held = state.joint_grid(steps)
+        self._objects = ObjectTimeline(self.scene, state)
+
+    def _others_at(self, t: float) -> tuple[Array, NDArray[np.int64], int]:
+        assert self._grid is not None and self._held is not None
+        last = self._grid.shape[0] - 1
+        lo = min(int(math.floor(t)), last)
+        hi = min(lo + 1, last)
+        f = min(max(t - lo, 0.0), 1.0) if hi > lo else 0.0
+        return (1 - f) * self._grid[lo] + f * self._grid[hi], self._held[lo], lo
+
+    def free(
+        self,
+        r: int,
+        q: Array,
+        t: float,
+        held: int = NOT_HELD,
+        ignore: int = NOT_HELD,
+        allow_support: bool = False,
+        rel: Array | None = None,
+        static_only: bool = False,
+    ) -> bool:
+        """Whether robot ``r`` at ``q`` (holding object ``held`` at pose ``rel`` in its EE) is free at ``t``.
+
+        ``ignore``: an object the tool may touch (it is about to grasp it or has just released it);
+        ``allow_support``: the held object may touch supports (it is being lifted or set down);
+        ``static_only``: ignore the other robots and what they carry (for planning paths before timing them).
+        """
+        assert self._objects is not None
+        self.checks += 1
+        m, d = self.model, self.data
+        q_all, held_all, step = self._others_at(t)
+        q_all = q_all.copy()
+        q_all[r] = q
+        held_all = held_all.copy()
+        held_all[r] = held
+        for i, jadr in enumerate(self.robot_qpos):
+            d.qpos[jadr] = q_all[i]
+        for k, adr in enumerate(self.object_qpos):
+            if k == held and rel is not None:
+                T = ee_world(self.scene.robots[r], q) @ rel
+            else:
+                T = self._objects.pose(k, step, q_all, held_all)
+            pos, quat = matrix_to_pose(T)
+            d.qpos[adr : adr + 3] = pos
+            d.qpos[adr + 3 : adr + 7] = quat
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        for c in d.contact[: d.ncon]:
+            if c.dist >= CLEARANCE:
+                continue
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if self.geom_wall[g1] or self.geom_wall[g2]:
+                continue
+            if not self._involves(r, held, g1, g2):
+                continue
+            if static_only and self._other_robot_side(r, held_all, g1, g2):
+                continue
+            if self._excused(r, held, ignore, allow_support, g1, g2) or self._excused(
+                r, held, ignore, allow_support, g2, g1
+            ):
+                continue
+            return False
+        return True
+
+    def _other_robot_side(self, r: int, held_all: NDArray[np.int64], g1: int, g2: int) -> bool:
+        others = {int(k) for i, k in enumerate(held_all) if i != r and k >= 0}
+        for g in (g1, g2):
+            if self.geom_robot[g] >= 0 and self.geom_robot[g] != r:
+                return True
+            if int(self.geom_object[g]) in others:
+                return True
+        return False
+
+    def _involves(self, r: int, held: int, g1: int, g2: int) -> bool:
+        mine = (self.geom_robot[g1] == r) or (self.geom_robot[g2] == r)
+        carried = held >= 0 and (self.geom_object[g1] == held or self.geom_object[g2] == held)
+        return bool(mine or carried)
+
+    def _excused(self, r: int, held: int, ignore: int, allow_support: bool, a: int, b: int) -> bool:
+        k = int(self.geom_object[b])
+        if k < 0:
+            return False
+        if self.geom_robot[a] == r and self.geom_tool[a] and (k == held or k == ignore):
+            return True
+        if k == held and allow_support and self.geom_support[a]:
+            return True
+        # another robot's object resting where it is does not involve robot r unless r touches it
+        return False

@@ -1,0 +1,85 @@
+"""One motion query of one robot, and the grid helpers every motion planner shares."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from services.planning.trajectory import NOT_HELD
+
+Array = NDArray[np.float64]
+
+
+class StateChecker(Protocol):
+    def free(
+        self,
+        r: int,
+        q: Array,
+        t: float,
+        held: int = NOT_HELD,
+        ignore: int = NOT_HELD,
+        allow_support: bool = False,
+        rel: Array | None = None,
+        static_only: bool = False,
+    ) -> bool: ...
+
+
+@dataclass
+class MotionQuery:
+    """Move robot ``r`` from ``q_start`` at step ``t_start`` to any of ``goals``, carrying ``held``."""
+
+    checker: StateChecker
+    r: int
+    q_start: Array
+    t_start: int
+    goals: Array  # (G, 6)
+    vmax: Array  # (6,) rad per step
+    held: int = NOT_HELD
+    ignore: int = NOT_HELD
+    rel: Array | None = None
+    allow_support: bool = False
+    substeps: int = 2
+    """States checked per grid step (at the step and in between)."""
+
+    def free(self, q: Array, t: float) -> bool:
+        return self.checker.free(self.r, q, t, self.held, self.ignore, self.allow_support, self.rel)
+
+    def static_free(self, q: Array) -> bool:
+        return self.checker.free(
+            self.r, q, float(self.t_start), self.held, self.ignore, self.allow_support, self.rel, static_only=True
+        )
+
+    def free_motion(self, q_a: Array, q_b: Array, t: int) -> bool:
+        """The step from ``q_a`` at ``t`` to ``q_b`` at ``t + 1``, checked at ``substeps`` points."""
+        for k in range(1, self.substeps + 1):
+            f = k / self.substeps
+            if not self.free((1 - f) * q_a + f * q_b, t + f):
+                return False
+        return True
+
+    def static_segment_free(self, q_a: Array, q_b: Array, resolution: float) -> bool:
+        n = max(1, math.ceil(float(np.max(np.abs(q_b - q_a))) / resolution))
+        return all(self.static_free(q_a + (q_b - q_a) * (i / n)) for i in range(1, n + 1))
+
+    def path_free(self, path: Array, t0: int) -> bool:
+        """A grid path starting at step ``t0``, every step and in between."""
+        if not self.free(path[0], t0):
+            return False
+        return all(self.free_motion(path[i], path[i + 1], t0 + i) for i in range(path.shape[0] - 1))
+
+
+def densify(waypoints: Array, vmax: Array) -> Array:
+    """Resample a joint path onto the grid: linear segments at full speed, every step within ``vmax``."""
+    out = [waypoints[0]]
+    for a, b in itertools.pairwise(waypoints):
+        n = int(math.ceil(float(np.max(np.abs(b - a) / vmax)) - 1e-9))
+        for i in range(1, n + 1):
+            out.append(a + (b - a) * (i / n))
+        if n == 0 and not np.array_equal(out[-1], b):
+            out[-1] = b
+    return np.array(out)

@@ -1,0 +1,354 @@
+"""Planning one task sequence, task by task (prioritized), into a Plan and a Trajectory.
+
+``pick`` by robot R: plan to a pre-grasp pose above the box (IK), descend, grasp, lift, carry to above the
+goal, descend, release, retreat. A robot that holds its object at the start (a re-planning start) carries
+on from the lift. After its last task every robot returns home. Each motion treats every robot planned
+before it as a moving obstacle; straight vertical moves wait where the way is blocked. The result is
+replayed against MuJoCo's exact geometry (:mod:`services.planning.validation`) before it counts.
+
+Prefixes are cached: planning a sequence that shares its first tasks with one planned before starts from
+the state after that common prefix (re-planning only from the first changed task).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from retamp.errors import RetampError
+from schemas import SceneConfig, Sequence, Task
+from schemas.plan import Action, Plan, RobotPlan
+from services.kinematics.frames import ee_world, ik_ee_world, pose_matrix
+from services.kinematics.transforms import rigid_inverse, rot_z
+from services.kinematics.ur5e import nearest
+from services.planning.mj_checker import MjChecker
+from services.planning.motion import MotionQuery, densify
+from services.planning.ompl_baseline import min_steps
+from services.planning.search import Outcome
+from services.planning.tracks import PlanState, Track
+from services.planning.trajectory import NOT_HELD, Trajectory
+from services.planning.validation import ValidationReport, validate
+from services.planning.world_state import ObjectTimeline, ee_poses7, initial_holdings
+from services.scenes.feasibility import grasp_poses
+
+Array = NDArray[np.float64]
+MotionPlanner = Callable[[MotionQuery], "Array | None"]
+
+APPROACH = 0.10
+"""Height (m) of the pre-grasp and pre-place poses above the grasp and place poses, along the EE axis."""
+PLACE_CLEARANCE = 0.003
+"""A box is set down this far (m) above its goal and released; it settles onto its support."""
+MAX_WAIT = 150
+"""Longest wait (steps) before a straight move whose way is blocked."""
+MAX_CANDIDATES = 4
+"""Grasp or place configurations tried per task, nearest first."""
+
+
+class TaskPlanningError(RetampError):
+    """A task of the sequence could not be planned; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A grasp or place configuration with its approach configuration above it."""
+
+    q_above: Array
+    q_at: Array
+    T_ee: Array
+
+
+@dataclass
+class PlannedSequence:
+    plan: Plan
+    trajectory: Trajectory
+    report: ValidationReport
+
+
+class TaskPlanner:
+    """Plans sequences of one scene with a given motion planner; implements the search's planner protocol."""
+
+    def __init__(self, scene: SceneConfig, motion: MotionPlanner, validate_plans: bool = True) -> None:
+        self.scene = scene
+        self.motion = motion
+        self.validate_plans = validate_plans
+        self.checker = MjChecker(scene)
+        self.ids = [r.id for r in scene.robots]
+        self.objects = [o.id for o in scene.objects]
+        self.vmax = np.array([r.vmax for r in scene.robots])
+        self.homes = np.array([r.home for r in scene.robots])
+        starts = np.array([r.start_q for r in scene.robots])
+        held, grasps = initial_holdings(scene)
+        self.initial = PlanState.initial(starts, held, grasps)
+        self.cache: dict[tuple[Task, ...], PlanState] = {(): self.initial}
+        self._candidates: dict[tuple[int, int, str, bytes], list[Candidate]] = {}
+        self.last: PlannedSequence | None = None
+
+    # -- the search's protocol -------------------------------------------------------------------------
+    def plan(self, sequence: Sequence) -> Outcome:
+        try:
+            planned = self.plan_sequence(sequence)
+        except TaskPlanningError as exc:
+            self.last = None
+            return Outcome(False, None, str(exc))
+        self.last = planned
+        if not planned.report.ok:
+            return Outcome(False, planned.plan.makespan, "validation: " + "; ".join(planned.report.reasons[:3]))
+        return Outcome(True, planned.plan.makespan)
+
+    def lower_bound(self, sequence: Sequence) -> float:
+        """Largest, over robots, of the straight-line joint-space time through its grasp and place configurations."""
+        cur = {r: self.initial.tracks[r].q_end for r in range(len(self.ids))}
+        total = dict.fromkeys(cur, 0.0)
+        for task in sequence.tasks:
+            r, k = self.ids.index(task.robots[0]), self.objects.index(task.object)
+            if self.initial.tracks[r].held[-1] != k:
+                grasps = self.candidates(r, k, "start")
+                if not grasps:
+                    return float("inf")
+                best = min(grasps, key=lambda c: min_steps(cur[r], c.q_at, self.vmax[r]))
+                total[r] += min_steps(cur[r], best.q_at, self.vmax[r]) + 1
+                cur[r] = best.q_at
+            places = self._place_candidates_any(r, k)
+            if not places:
+                return float("inf")
+            q_place = min(places, key=lambda q: min_steps(cur[r], q, self.vmax[r]))
+            total[r] += min_steps(cur[r], q_place, self.vmax[r]) + 1
+            cur[r] = q_place
+        for r in cur:
+            total[r] += min_steps(cur[r], self.homes[r], self.vmax[r])
+        return max(total.values())
+
+    # -- whole sequences -------------------------------------------------------------------------------
+    def plan_sequence(self, sequence: Sequence) -> PlannedSequence:
+        sequence.check_fits(self.scene)
+        tasks = tuple(sequence.tasks)
+        n = max(i for i in range(len(tasks) + 1) if tasks[:i] in self.cache)
+        state = self.cache[tasks[:n]]
+        for i in range(n, len(tasks)):
+            state = self._task(state, tasks[i], i)
+            self.cache[tasks[: i + 1]] = state
+        state = self._homes(state)
+        return self._assemble(sequence, state)
+
+    def _task(self, state: PlanState, task: Task, index: int) -> PlanState:
+        if task.type != "pick":
+            raise TaskPlanningError(f"task {index} ({task.type} of {task.object!r}): handover is not supported yet")
+        return self._pick(state, self.ids.index(task.robots[0]), self.objects.index(task.object), index)
+
+    # -- a pick ----------------------------------------------------------------------------------------
+    def _pick(self, state: PlanState, r: int, k: int, index: int) -> PlanState:
+        rid, oid = self.ids[r], self.objects[k]
+        track = state.tracks[r]
+        if track.held[-1] not in (NOT_HELD, k):
+            raise TaskPlanningError(f"task {index}: robot {rid!r} already holds {self.objects[int(track.held[-1])]!r}")
+        if track.held[-1] == k:
+            rel = state.grasp(r, k)
+            return self._carry_and_place(state, r, k, rel, index)
+        grasps = self.candidates(r, k, "start")
+        if not grasps:
+            raise TaskPlanningError(f"task {index}: robot {rid!r} has no collision-free grasp of {oid!r}")
+        reasons = []
+        q0 = track.q_end
+        for cand in sorted(grasps, key=lambda c: min_steps(q0, c.q_above, self.vmax[r]))[:MAX_CANDIDATES]:
+            try:
+                after_grasp, rel = self._reach_and_grasp(state, r, k, cand, index)
+                return self._carry_and_place(after_grasp, r, k, rel, index)
+            except TaskPlanningError as exc:
+                reasons.append(str(exc))
+        raise TaskPlanningError(reasons[0] if len(reasons) == 1 else f"{reasons[0]} (and {len(reasons) - 1} more grasps)")
+
+    def _reach_and_grasp(
+        self, state: PlanState, r: int, k: int, cand: Candidate, index: int
+    ) -> tuple[PlanState, Array]:
+        rid, oid = self.ids[r], self.objects[k]
+        track = state.tracks[r]
+        self.checker.reset(state)
+        q0, t0 = track.q_end, track.end
+        approach = self.motion(self._query(r, q0, t0, cand.q_above[None]))
+        if approach is None:
+            raise TaskPlanningError(f"task {index}: no path for {rid!r} to above {oid!r}")
+        track = track.extended(approach, NOT_HELD, (Action(kind="move", t_start=t0, t_end=t0 + len(approach) - 1,
+                                                            object=oid, task=index, label="approach"),))
+        descend = self._straight(r, track, [cand.q_above, cand.q_at], NOT_HELD, ignore=k)
+        if descend is None:
+            raise TaskPlanningError(f"task {index}: {rid!r} cannot descend onto {oid!r}")
+        track = self._append(track, descend, NOT_HELD, "move", oid, index, "descend")
+        t_grasp = track.end + 1
+        track = self._append(track, np.array([cand.q_at, cand.q_at]), k, "grasp", oid, index, "grasp")
+        rel = rigid_inverse(cand.T_ee) @ pose_matrix(self.scene.objects[k].start)
+        state = state.with_track(r, track)
+        state = PlanState(state.tracks, state.events.with_pick(k, t_grasp), state.grasps).with_grasp(r, k, rel)
+        return state, rel
+
+    def _carry_and_place(self, state: PlanState, r: int, k: int, rel: Array, index: int) -> PlanState:
+        rid, oid = self.ids[r], self.objects[k]
+        self.checker.reset(state)
+        track = state.tracks[r]
+        q_held = track.q_end
+        T_ee_now = ee_world(self.scene.robots[r], q_held)
+        T_lift = T_ee_now.copy()
+        T_lift[2, 3] += APPROACH
+        q_lift = nearest(ik_ee_world(self.scene.robots[r], T_lift), q_held)
+        if q_lift is not None and track.end > 0 and track.actions and track.actions[-1].kind == "grasp":
+            lift = self._straight(r, track, [q_held, q_lift], k, rel=rel, allow_support=True, ignore=k)
+            if lift is None:
+                raise TaskPlanningError(f"task {index}: {rid!r} cannot lift {oid!r}")
+            track = self._append(track, lift, k, "move", oid, index, "lift")
+        places = self._place_candidates(r, k, rel)
+        if not places:
+            raise TaskPlanningError(f"task {index}: robot {rid!r} has no collision-free place pose for {oid!r}")
+        q0, t0 = track.q_end, track.end
+        reasons = []
+        for cand in sorted(places, key=lambda c: min_steps(q0, c.q_above, self.vmax[r]))[:MAX_CANDIDATES]:
+            carry = self.motion(self._query(r, q0, t0, cand.q_above[None], held=k, rel=rel))
+            if carry is None:
+                reasons.append(f"task {index}: no path for {rid!r} carrying {oid!r} to above its goal")
+                continue
+            tr = track.extended(carry, k, (Action(kind="move", t_start=t0, t_end=t0 + len(carry) - 1, object=oid,
+                                                  task=index, label="carry"),))
+            down = self._straight(r, tr, [cand.q_above, cand.q_at], k, rel=rel, allow_support=True, ignore=k)
+            if down is None:
+                reasons.append(f"task {index}: {rid!r} cannot set {oid!r} down")
+                continue
+            tr = self._append(tr, down, k, "move", oid, index, "place")
+            t_release = tr.end + 1
+            tr = self._append(tr, np.array([cand.q_at, cand.q_at]), NOT_HELD, "release", oid, index, "release")
+            placed = state.with_track(r, tr)
+            placed = PlanState(placed.tracks, placed.events.with_place(k, t_release), placed.grasps)
+            self.checker.reset(placed)
+            up = self._straight(r, tr, [cand.q_at, cand.q_above], NOT_HELD, ignore=k)
+            if up is None:
+                reasons.append(f"task {index}: {rid!r} cannot retreat from {oid!r}")
+                continue
+            tr = self._append(tr, up, NOT_HELD, "move", oid, index, "retreat")
+            return placed.with_track(r, tr)
+        raise TaskPlanningError(reasons[0] if reasons else f"task {index}: cannot place {oid!r}")
+
+    # -- homes -----------------------------------------------------------------------------------------
+    def _homes(self, state: PlanState) -> PlanState:
+        for r in sorted(range(len(self.ids)), key=lambda i: state.tracks[i].end):
+            track = state.tracks[r]
+            if np.array_equal(track.q_end, self.homes[r]):
+                continue
+            self.checker.reset(state)
+            path = self.motion(self._query(r, track.q_end, track.end, self.homes[r][None]))
+            if path is None:
+                raise TaskPlanningError(f"robot {self.ids[r]!r}: no path home")
+            path[-1] = self.homes[r]
+            state = state.with_track(r, self._append(track, path, NOT_HELD, "home", None, None, "home"))
+        return state
+
+    # -- helpers ---------------------------------------------------------------------------------------
+    def _query(
+        self, r: int, q0: Array, t0: int, goals: Array, held: int = NOT_HELD, rel: Array | None = None,
+        ignore: int = NOT_HELD, allow_support: bool = False,
+    ) -> MotionQuery:
+        return MotionQuery(self.checker, r, q0, t0, goals, self.vmax[r], held, ignore, rel, allow_support)
+
+    def _straight(
+        self, r: int, track: Track, waypoints: list[Array], held: int, ignore: int = NOT_HELD,
+        rel: Array | None = None, allow_support: bool = False,
+    ) -> Array | None:
+        """A straight joint move from the track's end, after the shortest wait that makes it free."""
+        path = densify(np.array(waypoints), self.vmax[r])
+        query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore, allow_support)
+        for wait in range(MAX_WAIT + 1):
+            t = track.end + wait
+            if wait and not query.free_motion(path[0], path[0], t - 1):
+                return None
+            if query.path_free(path, t):
+                return np.concatenate([np.repeat(path[:1], wait, axis=0), path]) if wait else path
+        return None
+
+    def _append(
+        self, track: Track, path: Array, held: int, kind: str, oid: str | None, index: int | None, label: str
+    ) -> Track:
+        t0 = track.end
+        act = Action(kind=kind, t_start=t0, t_end=t0 + len(path) - 1, object=oid, task=index, label=label)  # type: ignore[arg-type]
+        return track.extended(path, held, (act,))
+
+    def candidates(self, r: int, k: int, which: str) -> list[Candidate]:
+        """Collision-free grasp configurations (and their approach) of robot r for object k at its start."""
+        key = (r, k, which, b"")
+        if key not in self._candidates:
+            obj = self.scene.objects[k]
+            pose = obj.start if which == "start" else obj.goal
+            self.checker.reset(self.initial)
+            out = []
+            for T in grasp_poses(obj.size, pose, self.scene.robots[r].end_effector):
+                out.extend(self._ik_pairs(r, T, held=NOT_HELD, ignore=k, rel=None))
+            self._candidates[key] = out
+        return self._candidates[key]
+
+    def _place_candidates(self, r: int, k: int, rel: Array) -> list[Candidate]:
+        key = (r, k, "goal", rel.tobytes())
+        if key not in self._candidates:
+            self.checker.reset(self.initial)
+            out = []
+            for T_obj in self._goal_frames(k):
+                T = T_obj @ rigid_inverse(rel)
+                out.extend(self._ik_pairs(r, T, held=k, ignore=k, rel=rel))
+            self._candidates[key] = out
+        return self._candidates[key]
+
+    def _place_candidates_any(self, r: int, k: int) -> list[Array]:
+        """Place configurations for the lower bound: from each top grasp of the box, without collision checks."""
+        obj = self.scene.objects[k]
+        out = []
+        for T_grasp in grasp_poses(obj.size, obj.start, self.scene.robots[r].end_effector):
+            rel = rigid_inverse(T_grasp) @ pose_matrix(obj.start)
+            for T_obj in self._goal_frames(k):
+                out.extend(list(ik_ee_world(self.scene.robots[r], T_obj @ rigid_inverse(rel))))
+        return out
+
+    def _goal_frames(self, k: int) -> list[Array]:
+        """The goal pose raised by the place clearance, and the same turned half a turn about its vertical."""
+        T = pose_matrix(self.scene.objects[k].goal)
+        T[2, 3] += PLACE_CLEARANCE
+        turned = T.copy()
+        turned[:3, :3] = T[:3, :3] @ rot_z(np.pi)
+        return [T, turned]
+
+    def _ik_pairs(self, r: int, T_ee: Array, held: int, ignore: int, rel: Array | None) -> list[Candidate]:
+        robot = self.scene.robots[r]
+        T_above = T_ee.copy()
+        T_above[:3, 3] -= T_ee[:3, 2] * APPROACH
+        out: list[Candidate] = []
+        above_all = ik_ee_world(robot, T_above)
+        if above_all.shape[0] == 0:
+            return out
+        for q_at in ik_ee_world(robot, T_ee):
+            q_above = nearest(above_all, q_at)
+            if q_above is None or float(np.max(np.abs(q_above - q_at))) > 0.8:
+                continue
+            if not self.checker.free(r, q_at, 0.0, held, ignore, held != NOT_HELD, rel, static_only=True):
+                continue
+            if not self.checker.free(r, q_above, 0.0, held, NOT_HELD, False, rel, static_only=True):
+                continue
+            out.append(Candidate(q_above=q_above, q_at=q_at, T_ee=T_ee))
+        return out
+
+    def _assemble(self, sequence: Sequence, state: PlanState) -> PlannedSequence:
+        makespan = state.horizon()
+        steps = makespan + 1
+        q, held = state.joint_grid(steps)
+        objects = ObjectTimeline(self.scene, state).poses7(steps, q, held)
+        traj = Trajectory(
+            robot_ids=tuple(self.ids),
+            object_ids=tuple(self.objects),
+            q=q,
+            ee=ee_poses7(self.scene, q),
+            objects=objects,
+            held=held,
+        )
+        plan = Plan(
+            sequence=sequence,
+            robots=[RobotPlan(robot=self.ids[r], actions=list(t.actions)) for r, t in enumerate(state.tracks)],
+            makespan=makespan,
+        )
+        report = validate(self.scene, traj) if self.validate_plans else ValidationReport()
+        return PlannedSequence(plan=plan, trajectory=traj, report=report)
+

@@ -1,0 +1,238 @@
+"""Replay a trajectory against MuJoCo's exact geometry: the final word on whether a plan is a success.
+
+Checked at every grid step and at ``substeps`` points inside each step (joints interpolated linearly, held
+objects carried rigidly by their holder's end-effector): no penetration except the grasp itself (a tool
+touching the object it holds, or is about to grasp or has just released) and a box resting on or being set
+down on a support; joint limits; the per-step velocity limit; every object at its goal and every robot home
+at the end. Invisible walls (they only keep dropped objects within reach) are ignored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from schemas import RobotConfig, SceneConfig
+from services.kinematics.frames import ee_world
+from services.kinematics.transforms import matrix_to_pose, pose_to_matrix, quat_to_matrix, rigid_inverse
+from services.planning.trajectory import NOT_HELD, Trajectory
+from services.scenes.builder import build
+
+PENETRATION_TOL = 1e-3
+"""Contacts deeper than this (m) are collisions; shallower ones are numerical touching."""
+GOAL_POSITION_TOL = 0.01
+GOAL_ANGLE_TOL = 0.05
+HOME_TOL = 1e-6
+VELOCITY_TOL = 1e-9
+MAX_REASONS = 10
+
+
+@dataclass
+class ValidationReport:
+    ok: bool = True
+    reasons: list[str] = field(default_factory=list)
+    states_checked: int = 0
+
+    def fail(self, reason: str) -> None:
+        self.ok = False
+        if len(self.reasons) < MAX_REASONS:
+            self.reasons.append(reason)
+
+
+@dataclass(frozen=True)
+class _Index:
+    """Where each robot's joints and each object's free joint live in qpos, and what each geom is."""
+
+    robot_qpos: list[np.ndarray]
+    object_qpos: list[int]
+    geom_robot: np.ndarray  # robot index of a geom, -1 if none
+    geom_tool: np.ndarray  # bool: the geom is part of the end effector (wrist 3 and below)
+    geom_object: np.ndarray  # object index of a geom, -1 if none
+    geom_support: np.ndarray  # bool: floor or obstacle
+    geom_wall: np.ndarray  # bool
+
+
+def _subtree(model: mujoco.MjModel, root: int) -> set[int]:
+    out = {root}
+    for b in range(root + 1, model.nbody):
+        if int(model.body_parentid[b]) in out:
+            out.add(b)
+    return out
+
+
+def _index(model: mujoco.MjModel, scene: SceneConfig) -> _Index:
+    joints = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+    robot_qpos = []
+    geom_robot = np.full(model.ngeom, -1)
+    geom_tool = np.zeros(model.ngeom, bool)
+    body_robot = np.full(model.nbody, -1)
+    tool_bodies: set[int] = set()
+    for i, r in enumerate(scene.robots):
+        adr = [int(model.jnt_qposadr[model.joint(f"{r.id}/{j}_joint").id]) for j in joints]
+        robot_qpos.append(np.array(adr))
+        for b in range(model.nbody):
+            if model.body(b).name.startswith(f"{r.id}/"):
+                body_robot[b] = i
+        tool_bodies |= _subtree(model, model.body(f"{r.id}/wrist_3_link").id)
+    object_qpos = [int(model.jnt_qposadr[model.joint(f"object/{o.id}/free").id]) for o in scene.objects]
+    geom_object = np.full(model.ngeom, -1)
+    geom_support = np.zeros(model.ngeom, bool)
+    geom_wall = np.zeros(model.ngeom, bool)
+    object_names = {f"object/{o.id}": k for k, o in enumerate(scene.objects)}
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        body = int(model.geom_bodyid[g])
+        geom_robot[g] = body_robot[body]
+        geom_tool[g] = body in tool_bodies
+        if name in object_names:
+            geom_object[g] = object_names[name]
+        geom_support[g] = name == "floor" or name.startswith("obstacle/")
+        geom_wall[g] = name.startswith("wall/")
+    return _Index(robot_qpos, object_qpos, geom_robot, geom_tool, geom_object, geom_support, geom_wall)
+
+
+def _angle(qa: np.ndarray, qb: np.ndarray) -> float:
+    return float(2.0 * np.arccos(min(1.0, abs(float(np.dot(qa, qb))))))
+
+
+def validate(
+    scene: SceneConfig, traj: Trajectory, substeps: int = 4, model: mujoco.MjModel | None = None
+) -> ValidationReport:
+    """Check a trajectory against the scene's exact MuJoCo geometry and the plan's limits."""
+    report = ValidationReport()
+    model = model if model is not None else build(scene, visual=False)
+    data = mujoco.MjData(model)
+    idx = _index(model, scene)
+    _check_limits(scene, traj, model, idx, report)
+    _check_end(scene, traj, report)
+    # the pose of each held object relative to its holder's EE, per grid step
+    mounts = list(scene.robots)
+    T = traj.steps
+    for t in range(T):
+        nxt = min(t + 1, T - 1)
+        fracs = [0.0] if t == T - 1 else [k / substeps for k in range(substeps)]
+        grasps: dict[tuple[int, int], np.ndarray] = {}
+        for r in range(len(mounts)):
+            k = int(traj.held[t, r])
+            if k != NOT_HELD:
+                T_ee = pose_to_matrix(traj.ee[t, r, :3], traj.ee[t, r, 3:])
+                T_obj = pose_to_matrix(traj.objects[t, k, :3], traj.objects[t, k, 3:])
+                grasps[(r, k)] = rigid_inverse(T_ee) @ T_obj
+        for f in fracs:
+            q = (1.0 - f) * traj.q[t] + f * traj.q[nxt]
+            _set_state(data, idx, q, traj, t, nxt, f, grasps, mounts)
+            mujoco.mj_fwdPosition(model, data)
+            report.states_checked += 1
+            _check_contacts(model, data, idx, traj, t, report, time=t + f)
+            if not report.ok and len(report.reasons) >= MAX_REASONS:
+                return report
+    return report
+
+
+def _set_state(
+    data: mujoco.MjData,
+    idx: _Index,
+    q: np.ndarray,
+    traj: Trajectory,
+    t: int,
+    nxt: int,
+    f: float,
+    grasps: dict[tuple[int, int], np.ndarray],
+    robots: list[RobotConfig],
+) -> None:
+    for i, jadr in enumerate(idx.robot_qpos):
+        data.qpos[jadr] = q[i]
+    held_now = {k: r for (r, k) in grasps}
+    for k, adr in enumerate(idx.object_qpos):
+        if k in held_now:
+            holder = held_now[k]
+            T_obj = ee_world(robots[holder], q[holder]) @ grasps[(holder, k)]
+            pos, quat = matrix_to_pose(T_obj)
+        else:
+            pos, quat = traj.objects[t, k, :3], traj.objects[t, k, 3:]
+            if f > 0.0 and not np.allclose(traj.objects[nxt, k], traj.objects[t, k]):
+                pos, quat = traj.objects[nxt, k, :3], traj.objects[nxt, k, 3:]
+        data.qpos[adr : adr + 3] = pos
+        data.qpos[adr + 3 : adr + 7] = quat
+    data.qvel[:] = 0.0
+
+
+def _near_grasp(traj: Trajectory, r: int, k: int, t: int) -> bool:
+    lo, hi = max(0, t - 1), min(traj.steps, t + 2)
+    return bool((traj.held[lo:hi, r] == k).any())
+
+
+def _check_contacts(
+    model: mujoco.MjModel, data: mujoco.MjData, idx: _Index, traj: Trajectory, t: int, report: ValidationReport,
+    time: float,
+) -> None:
+    for c in data.contact[: data.ncon]:
+        if c.dist >= -PENETRATION_TOL:
+            continue
+        g1, g2 = int(c.geom1), int(c.geom2)
+        if idx.geom_wall[g1] or idx.geom_wall[g2]:
+            continue
+        if _allowed(idx, traj, t, g1, g2) or _allowed(idx, traj, t, g2, g1):
+            continue
+        n1, n2 = model.geom(g1).name or f"geom {g1}", model.geom(g2).name or f"geom {g2}"
+        b1, b2 = model.body(int(model.geom_bodyid[g1])).name, model.body(int(model.geom_bodyid[g2])).name
+        report.fail(f"step {time:.2f}: {b1}:{n1} penetrates {b2}:{n2} by {-c.dist * 1000:.1f} mm")
+
+
+def _allowed(idx: _Index, traj: Trajectory, t: int, a: int, b: int) -> bool:
+    """A tool touching its (about to be) held object; a free or held box touching a support."""
+    k = int(idx.geom_object[b])
+    if k < 0:
+        return False
+    r = int(idx.geom_robot[a])
+    if r >= 0 and idx.geom_tool[a] and _near_grasp(traj, r, k, t):
+        return True
+    return bool(idx.geom_support[a] and (traj.held[max(0, t - 1) : t + 2, :] == k).any())
+
+
+def _check_limits(
+    scene: SceneConfig, traj: Trajectory, model: mujoco.MjModel, idx: _Index, report: ValidationReport
+) -> None:
+    vmax = np.array([r.vmax for r in scene.robots])
+    step = np.abs(np.diff(traj.q, axis=0))
+    over = step > vmax[None] + VELOCITY_TOL
+    if over.any():
+        t, r, j = (int(x) for x in np.argwhere(over)[0])
+        report.fail(
+            f"robot {scene.robots[r].id!r} joint {j} moves {step[t, r, j]:.4f} rad at step {t}; "
+            f"limit {vmax[r, j]} rad per step"
+        )
+    for r, robot in enumerate(scene.robots):
+        lo = np.array([model.jnt_range[model.joint(f"{robot.id}/{j}_joint").id][0] for j in _JOINTS])
+        hi = np.array([model.jnt_range[model.joint(f"{robot.id}/{j}_joint").id][1] for j in _JOINTS])
+        bad = (traj.q[:, r] < lo - 1e-9) | (traj.q[:, r] > hi + 1e-9)
+        if bad.any():
+            t, j = (int(x) for x in np.argwhere(bad)[0])
+            report.fail(f"robot {robot.id!r} joint {j} leaves its range at step {t}: {traj.q[t, r, j]:.4f} rad")
+
+
+_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+
+
+def _check_end(scene: SceneConfig, traj: Trajectory, report: ValidationReport) -> None:
+    for r, robot in enumerate(scene.robots):
+        gap = float(np.max(np.abs(traj.q[-1, r] - np.asarray(robot.home))))
+        if gap > HOME_TOL:
+            report.fail(f"robot {robot.id!r} ends {gap:.4f} rad away from home")
+        if traj.held[-1, r] != NOT_HELD:
+            report.fail(f"robot {robot.id!r} still holds an object at the end")
+    for k, obj in enumerate(scene.objects):
+        pos, quat = traj.objects[-1, k, :3], traj.objects[-1, k, 3:]
+        dist = float(np.linalg.norm(pos - np.asarray(obj.goal.pos)))
+        up_ok = _angle(quat, np.asarray(obj.goal.quat)) <= GOAL_ANGLE_TOL or _same_up_and_symmetric(quat, obj.goal.quat)
+        if dist > GOAL_POSITION_TOL or not up_ok:
+            report.fail(f"object {obj.id!r} ends {dist * 100:.1f} cm from its goal")
+
+
+def _same_up_and_symmetric(qa: np.ndarray, qb: tuple[float, float, float, float]) -> bool:
+    """A box turned by a half turn about its vertical axis occupies the same space: that counts as at goal."""
+    Ra, Rb = quat_to_matrix(np.asarray(qa)), quat_to_matrix(np.asarray(qb))
+    rel = Ra.T @ Rb
+    return bool(abs(rel[2, 2] - 1.0) < 1e-3 and abs(abs(rel[0, 0]) - 1.0) < 1e-3)
