@@ -36,14 +36,15 @@ class ConveyorConfig(FamilyConfig):
     strip_size: tuple[float, float, float] = (2.0, 0.3, 0.15)
     """Length (x), width (y), height of the strip (m)."""
     arm_x: float = 0.5
-    arm_y: float = 0.55
-    goal_y: tuple[float, float] = (0.8, 1.2)
+    arm_y: float = 0.6
+    """Nearer than ~0.6 m, an arm's home-pose tool hovers over the strip and blocks the opposite arm."""
+    goal_y: tuple[float, float] = (0.85, 1.25)
     """Goals lie on the floor with ``goal_y[0] <= |y| <= goal_y[1]``."""
     goal_x: float = 1.0
     """... and ``|x| <= goal_x``."""
     reach: tuple[float, float] = (0.3, 0.75)
     base_clearance: float = 0.22
-    workspace_half: tuple[float, float] = (1.1, 1.25)
+    workspace_half: tuple[float, float] = (1.1, 1.3)
     """Half extents (x, y) of the drop workspace around the origin (m)."""
 
 

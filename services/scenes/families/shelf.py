@@ -57,6 +57,9 @@ class ShelfConfig(FamilyConfig):
     """x_lo, x_hi, y_lo, y_hi of the goal table top (or floor patch) behind the arms (m)."""
     goal_table_height: float = 0.30
     reach: tuple[float, float] = (0.3, 0.75)
+    high_reach: tuple[float, float] = (0.3, 0.6)
+    """Reach window for boxes on surfaces above ``high_z``: a top-down gripper reaches less far up there."""
+    high_z: float = 0.3
     base_clearance: float = 0.22
 
 
@@ -95,8 +98,9 @@ class ShelfFamily(SceneFamily):
             size = draw_size(rng, config)
             radius = footprint_radius(size)
 
-            def ok(xy: XY, _: Surface, radius: float = radius) -> bool:
-                return within_reach(xy, bases, *config.reach) and all(
+            def ok(xy: XY, surface: Surface, radius: float = radius) -> bool:
+                reach = config.high_reach if surface.top > config.high_z else config.reach
+                return within_reach(xy, bases, *reach) and all(
                     horizontal_distance(xy, b) >= config.base_clearance + radius for b in bases
                 )
 

@@ -82,7 +82,7 @@ def _assert_family_layout(scene: SceneConfig) -> None:
         assert all(math.isclose(r.base.pos[2], 0.37) for r in scene.robots)
     elif scene.family == "conveyor":
         assert set(starts) == {"conveyor"} and set(goals) == {"floor"}
-        assert all(abs(o.goal.pos[1]) >= 0.8 for o in scene.objects)
+        assert all(abs(o.goal.pos[1]) >= 0.85 for o in scene.objects)
     elif scene.family == "shelf":
         assert all(s.startswith("shelf_board") for s in starts) and set(goals) == {"goal_table"}
 
