@@ -31,8 +31,8 @@ from pydantic import BaseModel, ConfigDict
 
 from retamp.errors import UnknownNameError
 from schemas import ObjectConfig, Pose, RobotConfig, SceneConfig
-from services.kinematics import ee_world, ik_ee_world, pose_error, pose_matrix, quat_to_matrix
-from services.scenes.builder import FINGER_AXIS, TOOL_OFFSET, arm_joints, build, initial_data, object_joint
+from services.kinematics import TOOL_OFFSET, ee_world, ik_ee_world, pose_error, pose_matrix, quat_to_matrix
+from services.scenes.builder import FINGER_AXIS, arm_joints, build, initial_data, object_joint
 
 PENETRATION_TOL = 1e-3
 """Deepest allowed penetration (m) of a box into a box, an obstacle or the floor."""
