@@ -7,6 +7,7 @@ import typer
 from retamp import __version__
 from retamp.cli import scene
 from retamp.cli.demo import demo
+from retamp.cli.plan import plan
 
 app = typer.Typer(
     name="retamp",
@@ -16,6 +17,7 @@ app = typer.Typer(
 )
 app.add_typer(scene.app, name="scene")
 app.command("demo")(demo)
+app.command("plan")(plan)
 
 
 @app.command("version")

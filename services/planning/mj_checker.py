@@ -98,7 +98,8 @@ class MjChecker:
 
         ``ignore``: an object the tool may touch (it is about to grasp it or has just released it);
         ``allow_support``: the held object may touch supports (it is being lifted or set down);
-        ``static_only``: ignore the other robots and what they carry (for planning paths before timing them).
+        ``static_only``: ignore the robots that still move after ``t`` and what they carry (for planning paths
+        before timing them); idle robots stay obstacles at their pose.
         """
         assert self._objects is not None
         self.checks += 1
@@ -128,7 +129,7 @@ class MjChecker:
                 continue
             if not self._involves(r, held, g1, g2):
                 continue
-            if static_only and self._other_robot_side(r, held_all, g1, g2):
+            if static_only and self._moving_robot_side(r, held_all, step, g1, g2):
                 continue
             if self._excused(r, held, ignore, allow_support, g1, g2) or self._excused(
                 r, held, ignore, allow_support, g2, g1
@@ -137,14 +138,12 @@ class MjChecker:
             return False
         return True
 
-    def _other_robot_side(self, r: int, held_all: NDArray[np.int64], g1: int, g2: int) -> bool:
-        others = {int(k) for i, k in enumerate(held_all) if i != r and k >= 0}
-        for g in (g1, g2):
-            if self.geom_robot[g] >= 0 and self.geom_robot[g] != r:
-                return True
-            if int(self.geom_object[g]) in others:
-                return True
-        return False
+    def _moving_robot_side(self, r: int, held_all: NDArray[np.int64], step: int, g1: int, g2: int) -> bool:
+        """Whether a contact is with another robot that still moves after ``step`` (or what it carries)."""
+        assert self.state is not None
+        moving = {i for i, tr in enumerate(self.state.tracks) if i != r and tr.end > step}
+        carried = {int(held_all[i]) for i in moving if held_all[i] >= 0}
+        return any(int(self.geom_robot[g]) in moving or int(self.geom_object[g]) in carried for g in (g1, g2))
 
     def _involves(self, r: int, held: int, g1: int, g2: int) -> bool:
         mine = (self.geom_robot[g1] == r) or (self.geom_robot[g2] == r)

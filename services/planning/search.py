@@ -165,3 +165,8 @@ def _random_unseen(
         return rest[int(rng.integers(len(rest)))] if rest else None
 
     return draw
+
+
+def plan_one(planner: SequencePlanner, sequence: Sequence) -> PlanSummary:
+    """Plan a single given sequence and summarise it like a search attempt."""
+    return _Evaluator(planner, _Clock(float("inf"))).evaluate(sequence)

@@ -158,7 +158,8 @@ class TaskPlanner:
                 return self._carry_and_place(after_grasp, r, k, rel, index)
             except TaskPlanningError as exc:
                 reasons.append(str(exc))
-        raise TaskPlanningError(reasons[0] if len(reasons) == 1 else f"{reasons[0]} (and {len(reasons) - 1} more grasps)")
+        more = f" (and {len(reasons) - 1} more grasps)" if len(reasons) > 1 else ""
+        raise TaskPlanningError(reasons[0] + more)
 
     def _reach_and_grasp(
         self, state: PlanState, r: int, k: int, cand: Candidate, index: int

@@ -1,0 +1,57 @@
+"""Plan a scene: one given sequence, or an anytime search over its sequences."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from schemas import SceneConfig, Sequence
+from schemas.plan import PlanSummary
+from services.planning.registry import DEFAULT_PLANNER, get_planner
+from services.planning.search import plan_one, search
+from services.planning.sequences import Reach, SequenceSpace, pending_objects
+from services.planning.task_plan import PlannedSequence, TaskPlanner
+from services.scenes.builder import build
+from services.scenes.feasibility import reachable_robots
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One planned sequence: its summary, and the plan and trajectory when it succeeded."""
+
+    summary: PlanSummary
+    planned: PlannedSequence | None
+
+
+def reach_of(scene: SceneConfig) -> dict[str, Reach]:
+    """Which robots reach each pending object's start and goal (collision-free IK)."""
+    model = build(scene, visual=False)
+    out = {}
+    for oid in pending_objects(scene):
+        start = frozenset(reachable_robots(scene, oid, "start", model))
+        goal = frozenset(reachable_robots(scene, oid, "goal", model))
+        out[oid] = Reach(start=start, goal=goal)
+    return out
+
+
+def plan_scene(
+    scene: SceneConfig,
+    sequence: Sequence | None = None,
+    method: str = "greedy",
+    budget_s: float = 10.0,
+    max_plans: int = 10,
+    seed: int = 0,
+    planner: str = DEFAULT_PLANNER,
+) -> Iterator[Attempt]:
+    """Yield every attempt as it is made (anytime); a given ``sequence`` is planned alone."""
+    task_planner = TaskPlanner(scene, get_planner(planner))
+    if sequence is not None:
+        sequence.check_fits(scene)
+        sequences: Iterator[PlanSummary] = iter([plan_one(task_planner, sequence)])
+    else:
+        space = SequenceSpace(scene, reach_of(scene), handovers=False)
+        sequences = search(space, task_planner, method=method, budget_s=budget_s, max_plans=max_plans, seed=seed)
+    for summary in sequences:
+        planned = task_planner.last if summary.status == "success" else None
+        yield Attempt(summary=summary, planned=planned)
+

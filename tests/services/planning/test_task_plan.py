@@ -1,0 +1,70 @@
+"""Planning a pick sequence end to end with the OMPL baseline, validated against MuJoCo."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from schemas import Pose, Sequence, Task
+from services.planning.ompl_baseline import plan_ompl
+from services.planning.task_plan import TaskPlanner
+from services.planning.validation import validate
+from tests.conftest import one_arm_scene
+
+PICK = Sequence(tasks=(Task(type="pick", robots=("r0",), object="b0"),))
+
+
+@pytest.fixture(scope="module")
+def planned():  # type: ignore[no-untyped-def]
+    scene = one_arm_scene()
+    planner = TaskPlanner(scene, plan_ompl)
+    outcome = planner.plan(PICK)
+    assert planner.last is not None
+    return scene, outcome, planner.last
+
+
+def test_one_arm_one_box_plans_and_validates(planned) -> None:  # type: ignore[no-untyped-def]
+    scene, outcome, last = planned
+    assert outcome.valid, outcome.reason
+    assert last.report.ok and last.report.states_checked > last.trajectory.steps
+    traj = last.trajectory
+    assert outcome.makespan == traj.makespan > 0
+    assert np.allclose(traj.q[-1, 0], scene.robots[0].home)
+    assert np.linalg.norm(traj.objects[-1, 0, :3] - np.array(scene.objects[0].goal.pos)) < 1e-6
+    assert traj.holding_steps().size > 0
+    labels = [a.label for a in last.plan.robots[0].actions]
+    assert labels == ["approach", "descend", "grasp", "lift", "carry", "place", "release", "retreat", "home"]
+
+
+def test_validation_rejects_a_too_fast_step_and_a_misplaced_object(planned) -> None:  # type: ignore[no-untyped-def]
+    scene, _, last = planned
+    traj = last.trajectory
+    q = traj.q.copy()
+    q[10:, 0, 0] += 0.3
+    fast = dataclasses.replace(traj, q=q)
+    report = validate(scene, fast)
+    assert not report.ok and any("limit 0.05 rad per step" in r for r in report.reasons)
+    objects = traj.objects.copy()
+    objects[-1, 0, 0] += 0.2
+    report = validate(scene, dataclasses.replace(traj, objects=objects))
+    assert not report.ok and any("from its goal" in r for r in report.reasons)
+
+
+def test_validation_rejects_an_arm_through_the_floor(planned) -> None:  # type: ignore[no-untyped-def]
+    scene, _, last = planned
+    traj = last.trajectory
+    q = traj.q.copy()
+    q[:, 0, 1] = 0.8  # shoulder lifted down into the floor
+    report = validate(scene, dataclasses.replace(traj, q=q))
+    assert not report.ok and any("floor" in r for r in report.reasons)
+
+
+def test_unreachable_goal_fails_with_a_clear_reason() -> None:
+    scene = one_arm_scene()
+    far = scene.objects[0].model_copy(update={"goal": Pose(pos=(3.0, 0.0, 0.03))})
+    scene = scene.model_copy(update={"objects": [far]})
+    outcome = TaskPlanner(scene, plan_ompl).plan(PICK)
+    assert not outcome.valid
+    assert "robot 'r0' has no collision-free place pose for 'b0'" in (outcome.reason or "")
