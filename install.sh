@@ -7,9 +7,9 @@ extras=""
 [[ "${1:-}" == "--dev" ]] && extras="[dev]"
 
 need_apt=()
-ldconfig -p | grep -q 'libEGL.so.1 ' || need_apt+=(libegl1)
-ldconfig -p | grep -q 'libEGL_mesa' || need_apt+=(libegl-mesa0)
-ldconfig -p | grep -q 'libOSMesa' || need_apt+=(libosmesa6)
+for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6; do
+  dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
+done
 if ((${#need_apt[@]})); then
   if [[ $(id -u) -eq 0 ]]; then
     echo "installing ${need_apt[*]} for offscreen rendering"
