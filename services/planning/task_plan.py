@@ -28,6 +28,7 @@ from services.planning.mj_checker import MjChecker
 from services.planning.motion import MotionQuery, densify
 from services.planning.ompl_baseline import min_steps
 from services.planning.search import Outcome
+from services.planning.side_grasps import side_grasps
 from services.planning.tracks import PlanState, Track
 from services.planning.trajectory import NOT_HELD, Trajectory
 from services.planning.validation import ValidationReport, validate
@@ -44,7 +45,11 @@ PLACE_CLEARANCE = 0.003
 MAX_WAIT = 150
 """Longest wait (steps) before a straight move whose way is blocked."""
 MAX_CANDIDATES = 4
-"""Grasp or place configurations tried per task, nearest first."""
+"""Grasp, handover or place configurations tried per task, nearest first."""
+SHOULDER_HEIGHT = 0.163
+"""Height of the UR5e shoulder axis above its mount (m)."""
+MEETING_RISE = 0.25
+"""A handover happens this far (m) above the higher of the two shoulders, midway between them."""
 
 
 class TaskPlanningError(RetampError):
@@ -99,7 +104,10 @@ class TaskPlanner:
         return Outcome(True, planned.plan.makespan)
 
     def lower_bound(self, sequence: Sequence) -> float:
-        """Largest, over robots, of the straight-line joint-space time through its grasp and place configurations."""
+        """Largest, over robots, of the straight-line joint-space time through its grasp and place configurations.
+
+        A handover counts only the first robot's way to its grasp: a bound may be loose, never too high.
+        """
         cur = {r: self.initial.tracks[r].q_end for r in range(len(self.ids))}
         total = dict.fromkeys(cur, 0.0)
         for task in sequence.tasks:
@@ -111,6 +119,8 @@ class TaskPlanner:
                 best = min(grasps, key=lambda c: min_steps(cur[r], c.q_at, self.vmax[r]))
                 total[r] += min_steps(cur[r], best.q_at, self.vmax[r]) + 1
                 cur[r] = best.q_at
+            if task.type == "handover":
+                continue
             places = self._place_candidates_any(r, k)
             if not places:
                 return float("inf")
@@ -134,19 +144,31 @@ class TaskPlanner:
         return self._assemble(sequence, state)
 
     def _task(self, state: PlanState, task: Task, index: int) -> PlanState:
-        if task.type != "pick":
-            raise TaskPlanningError(f"task {index} ({task.type} of {task.object!r}): handover is not supported yet")
-        return self._pick(state, self.ids.index(task.robots[0]), self.objects.index(task.object), index)
+        r, k = self.ids.index(task.robots[0]), self.objects.index(task.object)
+        if task.type == "pick":
+            return self._with_object(state, r, k, index, lambda st, rel: self._carry_and_place(st, r, k, rel, index))
+        r2 = self.ids.index(task.robots[-1])
 
-    # -- a pick ----------------------------------------------------------------------------------------
-    def _pick(self, state: PlanState, r: int, k: int, index: int) -> PlanState:
+        def hand_over_and_place(st: PlanState, rel: Array) -> PlanState:
+            st, rel2 = self._hand_over(st, r, r2, k, rel, index)
+            return self._carry_and_place(st, r2, k, rel2, index)
+
+        return self._with_object(state, r, k, index, hand_over_and_place)
+
+    # -- grasping --------------------------------------------------------------------------------------
+    def _with_object(
+        self, state: PlanState, r: int, k: int, index: int, then: Callable[[PlanState, Array], PlanState]
+    ) -> PlanState:
+        """Robot r takes object k (or carries on with it), lifts it, and ``then`` finishes the task.
+
+        Grasp configurations are tried nearest first; the first with which the whole task succeeds counts.
+        """
         rid, oid = self.ids[r], self.objects[k]
         track = state.tracks[r]
         if track.held[-1] not in (NOT_HELD, k):
             raise TaskPlanningError(f"task {index}: robot {rid!r} already holds {self.objects[int(track.held[-1])]!r}")
         if track.held[-1] == k:
-            rel = state.grasp(r, k)
-            return self._carry_and_place(state, r, k, rel, index)
+            return then(state, state.grasp(r, k))
         grasps = self.candidates(r, k, "start")
         if not grasps:
             raise TaskPlanningError(f"task {index}: robot {rid!r} has no collision-free grasp of {oid!r}")
@@ -155,7 +177,7 @@ class TaskPlanner:
         for cand in sorted(grasps, key=lambda c: min_steps(q0, c.q_above, self.vmax[r]))[:MAX_CANDIDATES]:
             try:
                 after_grasp, rel = self._reach_and_grasp(state, r, k, cand, index)
-                return self._carry_and_place(after_grasp, r, k, rel, index)
+                return then(after_grasp, rel)
             except TaskPlanningError as exc:
                 reasons.append(str(exc))
         more = f" (and {len(reasons) - 1} more grasps)" if len(reasons) > 1 else ""
@@ -164,6 +186,7 @@ class TaskPlanner:
     def _reach_and_grasp(
         self, state: PlanState, r: int, k: int, cand: Candidate, index: int
     ) -> tuple[PlanState, Array]:
+        """Approach, descend, grasp and lift: the state with object k held by r, and its pose in r's EE."""
         rid, oid = self.ids[r], self.objects[k]
         track = state.tracks[r]
         self.checker.reset(state)
@@ -171,8 +194,7 @@ class TaskPlanner:
         approach = self.motion(self._query(r, q0, t0, cand.q_above[None]))
         if approach is None:
             raise TaskPlanningError(f"task {index}: no path for {rid!r} to above {oid!r}")
-        track = track.extended(approach, NOT_HELD, (Action(kind="move", t_start=t0, t_end=t0 + len(approach) - 1,
-                                                            object=oid, task=index, label="approach"),))
+        track = self._append(track, approach, NOT_HELD, "move", oid, index, "approach")
         descend = self._straight(r, track, [cand.q_above, cand.q_at], NOT_HELD, ignore=k)
         if descend is None:
             raise TaskPlanningError(f"task {index}: {rid!r} cannot descend onto {oid!r}")
@@ -180,24 +202,140 @@ class TaskPlanner:
         t_grasp = track.end + 1
         track = self._append(track, np.array([cand.q_at, cand.q_at]), k, "grasp", oid, index, "grasp")
         rel = rigid_inverse(cand.T_ee) @ pose_matrix(self.scene.objects[k].start)
+        lift = self._straight(r, track, [cand.q_at, cand.q_above], k, rel=rel, allow_support=True, ignore=k)
+        if lift is None:
+            raise TaskPlanningError(f"task {index}: {rid!r} cannot lift {oid!r}")
+        track = self._append(track, lift, k, "move", oid, index, "lift")
         state = state.with_track(r, track)
         state = PlanState(state.tracks, state.events.with_pick(k, t_grasp), state.grasps).with_grasp(r, k, rel)
         return state, rel
 
+    # -- handing over ----------------------------------------------------------------------------------
+    def _hand_over(
+        self, state: PlanState, r1: int, r2: int, k: int, rel1: Array, index: int
+    ) -> tuple[PlanState, Array]:
+        """R1 carries k to a meeting pose, R2 grasps it from the side, R1 releases and backs off."""
+        oid = self.objects[k]
+        meets = self._meeting_candidates(r1, r2, k, rel1)
+        if not meets:
+            raise TaskPlanningError(
+                f"task {index}: no handover pose of {oid!r} reachable by both {self.ids[r1]!r} and {self.ids[r2]!r}"
+            )
+        reasons = []
+        for q_h1, cand2, T_obj in meets[:MAX_CANDIDATES]:
+            try:
+                return self._meet(state, r1, r2, k, rel1, q_h1, cand2, T_obj, index)
+            except TaskPlanningError as exc:
+                reasons.append(str(exc))
+        more = f" (and {len(reasons) - 1} more handover poses)" if len(reasons) > 1 else ""
+        raise TaskPlanningError(reasons[0] + more)
+
+    def _meet(
+        self, state: PlanState, r1: int, r2: int, k: int, rel1: Array, q_h1: Array, cand2: Candidate,
+        T_obj: Array, index: int,
+    ) -> tuple[PlanState, Array]:
+        id1, id2, oid = self.ids[r1], self.ids[r2], self.objects[k]
+        self.checker.reset(state)
+        tr1 = state.tracks[r1]
+        carry = self.motion(self._query(r1, tr1.q_end, tr1.end, q_h1[None], held=k, rel=rel1))
+        if carry is None:
+            raise TaskPlanningError(f"task {index}: no path for {id1!r} carrying {oid!r} to the handover pose")
+        tr1 = self._append(tr1, carry, k, "move", oid, index, "carry to handover")
+        state = state.with_track(r1, tr1)
+        self.checker.reset(state)
+        tr2 = state.tracks[r2]
+        if tr2.held[-1] != NOT_HELD:
+            raise TaskPlanningError(f"task {index}: robot {id2!r} already holds an object")
+        tr2 = self._arrive_by(r2, tr2, cand2.q_above, tr1.end, k, index, "approach handover")
+        into = self._straight(r2, tr2, [cand2.q_above, cand2.q_at], NOT_HELD, ignore=k)
+        if into is None:
+            raise TaskPlanningError(f"task {index}: {id2!r} cannot reach in to take {oid!r}")
+        tr2 = self._append(tr2, into, NOT_HELD, "move", oid, index, "reach in")
+        rel2 = rigid_inverse(cand2.T_ee) @ T_obj
+        t_take = tr2.end + 1
+        tr2 = self._append(tr2, np.array([cand2.q_at, cand2.q_at]), k, "grasp", oid, index, "take over")
+        # R1 holds on until R2 has it, then releases and backs off along its tool axis
+        hold = self._dwell(r1, tr1, t_take - tr1.end, k, rel=rel1, ignore=k)
+        if hold is None:
+            raise TaskPlanningError(f"task {index}: {id1!r} cannot hold {oid!r} still for the handover")
+        tr1 = self._append(tr1, hold, k, "wait", oid, index, "hold for handover")
+        tr1 = self._append(tr1, np.array([q_h1, q_h1]), NOT_HELD, "release", oid, index, "release to partner")
+        state = state.with_track(r2, tr2).with_track(r1, tr1).with_grasp(r2, k, rel2)
+        self.checker.reset(state)
+        T_back = ee_world(self.scene.robots[r1], q_h1)
+        T_back[:3, 3] -= T_back[:3, 2] * APPROACH
+        q_back = nearest(ik_ee_world(self.scene.robots[r1], T_back), q_h1)
+        back = None if q_back is None else self._straight(r1, tr1, [q_h1, q_back], NOT_HELD, ignore=k)
+        if back is None:
+            raise TaskPlanningError(f"task {index}: {id1!r} cannot back off after the handover")
+        tr1 = self._append(tr1, back, NOT_HELD, "move", oid, index, "back off")
+        # R2 keeps still with the object until R1 is clear
+        hold = self._dwell(r2, tr2, tr1.end - tr2.end, k, ignore=k, rel=rel2)
+        if hold is None:
+            raise TaskPlanningError(f"task {index}: {id2!r} cannot hold {oid!r} still while {id1!r} backs off")
+        tr2 = self._append(tr2, hold, k, "wait", oid, index, "wait for partner")
+        return state.with_track(r1, tr1).with_track(r2, tr2), rel2
+
+    def _arrive_by(self, r: int, track: Track, goal: Array, t_ready: int, k: int, index: int, label: str) -> Track:
+        """Move r to ``goal`` and wait there until ``t_ready``; leave later if waiting there is not free."""
+        rid, oid = self.ids[r], self.objects[k]
+        reach = self.motion(self._query(r, track.q_end, track.end, goal[None], ignore=k))
+        if reach is None:
+            raise TaskPlanningError(f"task {index}: no path for {rid!r} to the handover pose")
+        arrived = self._append(track, reach, NOT_HELD, "move", oid, index, label)
+        wait = self._dwell(r, arrived, t_ready - arrived.end, NOT_HELD, ignore=k)
+        if wait is not None:
+            return self._append(arrived, wait, NOT_HELD, "wait", oid, index, "wait for handover")
+        stay = self._dwell(r, track, t_ready - arrived.end, NOT_HELD)
+        if stay is not None:
+            later = self._append(track, stay, NOT_HELD, "wait", oid, index, "wait before handover")
+            reach = self.motion(self._query(r, later.q_end, later.end, goal[None], ignore=k))
+            if reach is not None:
+                return self._append(later, reach, NOT_HELD, "move", oid, index, label)
+        raise TaskPlanningError(f"task {index}: {rid!r} cannot wait for the handover of {oid!r}")
+
+    def _dwell(
+        self, r: int, track: Track, steps: int, held: int, ignore: int = NOT_HELD, rel: Array | None = None
+    ) -> Array | None:
+        """Robot r standing still for ``steps`` steps from its track's end, checked; ``None`` if it is hit."""
+        path = np.repeat(track.q_end[None], max(steps, 0) + 1, axis=0)
+        query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore)
+        return path if query.path_free(path, track.end) else None
+
+    def _meeting_candidates(self, r1: int, r2: int, k: int, rel1: Array) -> list[tuple[Array, Candidate, Array]]:
+        """Meeting poses between the two shoulders: R1's configuration, R2's side grasp, the object pose."""
+        robots = self.scene.robots
+        shoulders = [pose_matrix(robots[r].base) @ np.array([0.0, 0.0, SHOULDER_HEIGHT, 1.0]) for r in (r1, r2)]
+        mid = 0.5 * (shoulders[0][:3] + shoulders[1][:3])
+        mid[2] = max(shoulders[0][2], shoulders[1][2]) + MEETING_RISE
+        obj = self.scene.objects[k]
+        R0 = pose_matrix(obj.start)[:3, :3]
+        towards2 = shoulders[1][:3] - mid
+        towards2[2] = 0.0
+        towards2 /= max(float(np.linalg.norm(towards2)), 1e-9)
+        self.checker.reset(self.initial)
+        out = []
+        for quarter in range(4):
+            T_obj = np.eye(4)
+            T_obj[:3, :3] = rot_z(quarter * np.pi / 2) @ R0
+            T_obj[:3, 3] = mid
+            q1s = [q for q in ik_ee_world(robots[r1], T_obj @ rigid_inverse(rel1))
+                   if self.checker.free(r1, q, 0.0, k, NOT_HELD, False, rel1, static_only=True)]
+            if not q1s:
+                continue
+            for T_ee2 in side_grasps(obj.size, T_obj, towards2, robots[r2].end_effector):
+                for cand in self._ik_pairs(r2, T_ee2, held=NOT_HELD, ignore=k, rel=None):
+                    q1 = min(q1s, key=lambda q: min_steps(q, self.homes[r1], self.vmax[r1]))
+                    out.append((q1, cand, T_obj))
+        out.sort(key=lambda m: min_steps(m[1].q_above, self.homes[r2], self.vmax[r2]))
+        return out
+
+    # -- placing ---------------------------------------------------------------------------------------
     def _carry_and_place(self, state: PlanState, r: int, k: int, rel: Array, index: int) -> PlanState:
+        """Carry the held object k to above its goal, set it down, release and retreat."""
         rid, oid = self.ids[r], self.objects[k]
         self.checker.reset(state)
         track = state.tracks[r]
-        q_held = track.q_end
-        T_ee_now = ee_world(self.scene.robots[r], q_held)
-        T_lift = T_ee_now.copy()
-        T_lift[2, 3] += APPROACH
-        q_lift = nearest(ik_ee_world(self.scene.robots[r], T_lift), q_held)
-        if q_lift is not None and track.end > 0 and track.actions and track.actions[-1].kind == "grasp":
-            lift = self._straight(r, track, [q_held, q_lift], k, rel=rel, allow_support=True, ignore=k)
-            if lift is None:
-                raise TaskPlanningError(f"task {index}: {rid!r} cannot lift {oid!r}")
-            track = self._append(track, lift, k, "move", oid, index, "lift")
         places = self._place_candidates(r, k, rel)
         if not places:
             raise TaskPlanningError(f"task {index}: robot {rid!r} has no collision-free place pose for {oid!r}")

@@ -68,3 +68,24 @@ def test_unreachable_goal_fails_with_a_clear_reason() -> None:
     outcome = TaskPlanner(scene, plan_ompl).plan(PICK)
     assert not outcome.valid
     assert "robot 'r0' has no collision-free place pose for 'b0'" in (outcome.reason or "")
+
+
+def test_handover_between_two_arms_plans_and_validates() -> None:
+    from schemas import RobotConfig
+    from services.kinematics.transforms import quat_from_yaw
+
+    base = one_arm_scene()
+    partner = RobotConfig(id="r1", base=Pose(pos=(1.0, 0.0, 0.0), quat=tuple(quat_from_yaw(np.pi))))
+    box = base.objects[0].model_copy(
+        update={"size": (0.08, 0.08, 0.08), "start": Pose(pos=(0.45, 0.0, 0.04)), "goal": Pose(pos=(0.9, 0.5, 0.04))}
+    )
+    scene = base.model_copy(update={"robots": [base.robots[0], partner], "objects": [box]})
+    planner = TaskPlanner(scene, plan_ompl)
+    outcome = planner.plan(Sequence(tasks=(Task(type="handover", robots=("r0", "r1"), object="b0"),)))
+    assert outcome.valid, outcome.reason
+    assert planner.last is not None
+    held = planner.last.trajectory.held
+    took = int(np.flatnonzero(held[:, 1] == 0)[0])
+    assert held[took, 0] == 0, "the first robot still holds the box when the second takes it"
+    assert (held[took + 2 :, 0] == -1).all()
+    assert not planner.plan(PICK).valid  # the goal is out of the first robot's reach
