@@ -45,6 +45,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit, typeof, types
 from numba.core.types.function_type import CompileResultWAP
+from numba.extending import typeof_impl
 from numpy.typing import ArrayLike, NDArray
 
 from services.planning.strrt_params import StrrtParams
@@ -67,7 +68,7 @@ _UB, _OLDF, _NEWF, _OLD_PROB, _BEST_T, _T_LB, _T_START, _T_MAX, _N_FS = 0, 1, 2,
 # Float parameters (PF).
 _RANGE, _TW, _INIT_F, _F_INC, _K_RRT, _APPROX, _GOAL_BIAS, _N_PF = 0, 1, 2, 3, 4, 5, 6, 7
 # Integer parameters (PI).
-_BATCH0, _RATIO, _MAX_TRIES, _UNIFORM, _REWIRE, _INFORMED, _STOP_GRID, _STALL, _N_PI = 0, 1, 2, 3, 4, 5, 6, 7, 8
+_BATCH0, _RATIO, _MAX_TRIES, _UNIFORM, _REWIRE, _INFORMED, _STOP_GRID, _STALL, _GRID, _N_PI = range(10)
 
 _EPS = 1e-9
 """Tolerance (steps) of the velocity check and of the time bound."""
@@ -213,6 +214,20 @@ def _k_neighbours(st: Any, n: int) -> int:
 
 
 @njit(cache=True)
+def _draw_time(rng: Any, lo: float, hi: float, grid: bool) -> float:
+    """Uniform time in [lo, hi] (an integer one when ``grid``); NaN when there is none."""
+    if grid:
+        a = math.ceil(lo - _EPS)
+        b = math.floor(hi + _EPS)
+        if a > b:
+            return np.nan
+        return float(a + min(b - a, int(_uniform(rng) * (b - a + 1))))
+    if lo > hi:
+        return np.nan
+    return lo if lo == hi else lo + _uniform(rng) * (hi - lo)
+
+
+@njit(cache=True)
 def _root(P: Any, i: int) -> int:
     while P[1, i] >= 0:
         i = P[1, i]
@@ -233,24 +248,31 @@ def _grow_single(
     """
     Q, T, P, CONN, NCON, KIND, GIDX, ALIVE, _B = tr
     iv = pb[5]
-    PF, IS, W = st[0], st[3], st[5]
+    PF, PI, IS, W = st[0], st[1], st[3], st[5]
     direction = 1 if tree == 0 else -1
+    f = 1.0
     d = _dist(Q, T, tree, nidx, xq, xt, iv, PF[_TW], direction, _INF)
     if d == _INF:
         return TRAPPED, -1
     nq = W[1]
-    reach = True
+    nt = xt
     if d > PF[_RANGE]:
         f = PF[_RANGE] / d
-        for j in range(xq.shape[0]):
-            nq[j] = Q[tree, nidx, j] + f * (xq[j] - Q[tree, nidx, j])
         nt = T[tree, nidx] + f * (xt - T[tree, nidx])
-        if nt == T[tree, nidx]:
-            return TRAPPED, -1
-        reach = False
-    else:
+        if PI[_GRID] == 1:  # stop on the grid: at least one step
+            span = xt - T[tree, nidx]
+            steps = max(1.0, round(f * abs(span)))
+            f = steps / abs(span)
+            nt = T[tree, nidx] + math.copysign(steps, span)
+    reach = f >= 1.0
+    if reach:
         nq[:] = xq
         nt = xt
+    else:
+        for j in range(xq.shape[0]):
+            nq[j] = Q[tree, nidx, j] + f * (xq[j] - Q[tree, nidx, j])
+        if nt == T[tree, nidx]:
+            return TRAPPED, -1
     IS[_N_SV] += 1
     if not sv(world, r, nq, nt, tl):
         return TRAPPED, -1
@@ -426,7 +448,9 @@ def _sample_state(pb: Any, st: Any, mode: int, xq: Any) -> tuple[bool, float]:
         if mode == 2 and left_old < right:
             left = max(left, left_old)
         if left <= right:
-            return True, left + _uniform(RNG) * (right - left)
+            t = _draw_time(RNG, left, right, PI[_GRID] == 1)
+            if not np.isnan(t):
+                return True, t
     return False, 0.0
 
 
@@ -438,7 +462,7 @@ def _sample_goal(
     goal-tree root, or −1 after ``tries`` failures."""
     Q, T, P, CONN, NCON, KIND, GIDX, ALIVE, _B = tr
     GQ, GD = pb[1], pb[2]
-    FS, IS, RNG = st[2], st[3], st[4]
+    PI, FS, IS, RNG = st[1], st[2], st[3], st[4]
     ts = FS[_T_START]
     G = GQ.shape[0]
     for _ in range(tries):
@@ -451,10 +475,9 @@ def _sample_goal(
             lo, hi = ltb, ts + GD[gi] * FS[_OLDF]
         else:
             lo, hi = ts + GD[gi] * FS[_OLDF], ts + GD[gi] * FS[_NEWF]
-        hi = min(hi, FS[_T_MAX])
-        if lo > hi:
+        t = _draw_time(RNG, lo, min(hi, FS[_T_MAX]), PI[_GRID] == 1)
+        if np.isnan(t):
             continue
-        t = lo if lo == hi else lo + _uniform(RNG) * (hi - lo)
         g = GQ[gi]
         IS[_N_SV] += 1
         if not sv(world, r, g, t, tl):
@@ -906,21 +929,46 @@ def to_grid(path: ArrayLike, t0: int) -> FloatArray:
     return out
 
 
-_WAPS: dict[tuple[int, Any], tuple[Any, Any]] = {}
+class _FirstClass(CompileResultWAP):
+    """A compiled numba function as a first-class function value, with its numba type computed once."""
+
+    def __init__(self, cres: Any) -> None:
+        super().__init__(cres)
+        self.ftype = types.FunctionType(cres.signature)
 
 
-def _first_class(fn: Any, sig: Any) -> Any:
-    """The numba function ``fn`` compiled for ``sig``, as a first-class function value (cached per function)."""
-    if not hasattr(fn, "overloads"):  # already a first-class function (cfunc or wrapper address protocol)
-        return fn
-    key = (id(fn), sig)
-    hit = _WAPS.get(key)
-    if hit is not None and hit[0] is fn:
-        return hit[1]
-    fn.compile(sig)
-    wap = CompileResultWAP(fn.overloads[sig.args])
-    _WAPS[key] = (fn, wap)
-    return wap
+@typeof_impl.register(_FirstClass)
+def _typeof_first_class(val: _FirstClass, c: Any) -> Any:
+    return val.ftype
+
+
+_FIRST_CLASS: dict[tuple[int, Any, Any], tuple[Any, _FirstClass, _FirstClass]] = {}
+
+
+def _first_class(valid_state: Any, valid_motion: Any, world: Any, timeline: Any) -> tuple[Any, Any]:
+    """The validity functions compiled for the types of world and timeline, as first-class values.
+
+    Compiling them here (from their own on-disk cache when they have ``cache=True``) lets the planner be
+    compiled once per signature instead of once per function.
+    """
+    for fn in (valid_state, valid_motion):
+        if not hasattr(fn, "overloads"):
+            raise TypeError(f"validity functions must be numba @njit functions, got {fn!r}")
+    world_t, tl_t = typeof(world), typeof(timeline)
+    key = (id(valid_state), id(valid_motion), (world_t, tl_t))
+    hit = _FIRST_CLASS.get(key)
+    if hit is not None and hit[0] == (valid_state, valid_motion):
+        return hit[1], hit[2]
+    vec, i64, f64 = types.float64[::1], types.int64, types.float64
+    out = []
+    for fn, sig in (
+        (valid_state, types.boolean(world_t, i64, vec, f64, tl_t)),
+        (valid_motion, types.boolean(world_t, i64, vec, f64, vec, f64, tl_t)),
+    ):
+        fn.compile(sig)
+        out.append(_FirstClass(fn.overloads[sig.args]))
+    _FIRST_CLASS[key] = ((valid_state, valid_motion), out[0], out[1])
+    return out[0], out[1]
 
 
 def _as_vector(x: ArrayLike, d: int, name: str) -> FloatArray:
@@ -1031,10 +1079,7 @@ def plan_strrt(
     if not math.isfinite(t_lb) or t_lb > t_max_f + _EPS:  # no goal within the limits, or none in time
         return result("no_goal_time", empty, -1, {})
 
-    # first-class validity functions for the types of world and timeline
-    world_t, tl_t, vec = typeof(world), typeof(timeline), types.float64[::1]
-    sv = _first_class(valid_state, types.boolean(world_t, types.int64, vec, types.float64, tl_t))
-    mv = _first_class(valid_motion, types.boolean(world_t, types.int64, vec, types.float64, vec, types.float64, tl_t))
+    sv, mv = _first_class(valid_state, valid_motion, world, timeline)
     r_i = int(r)
 
     cap = p.initial_capacity
@@ -1057,9 +1102,9 @@ def plan_strrt(
         p.optimum_approx_factor, p.goal_bias,
     ]  # fmt: skip
     pi = np.zeros(_N_PI, np.int64)
-    pi[[_BATCH0, _RATIO, _MAX_TRIES, _UNIFORM, _REWIRE, _INFORMED, _STOP_GRID, _STALL]] = [
+    pi[[_BATCH0, _RATIO, _MAX_TRIES, _UNIFORM, _REWIRE, _INFORMED, _STOP_GRID, _STALL, _GRID]] = [
         p.batch_size, p.goal_state_sample_ratio, p.max_sample_tries, int(p.sample_uniform_for_unbounded_time),
-        int(p.rewire), int(p.informed), int(p.stop_at_grid_optimum), p.stall_iterations,
+        int(p.rewire), int(p.informed), int(p.stop_at_grid_optimum), p.stall_iterations, int(p.grid_aligned),
     ]  # fmt: skip
     fs = np.zeros(_N_FS)
     fs[_UB] = math.inf

@@ -45,6 +45,10 @@ class StrrtParams:
     """Draw q from the joint box of states that can lie on a path within the bound (not in OMPL)."""
     goal_bias: float = 0.0
     """Probability that the sampler takes q from the goal configurations (not in OMPL; 0 disables)."""
+    grid_aligned: bool = False
+    """Give every state an integer time (not in OMPL): the path's waypoints lie on the time grid, so its
+    grid resampling is the path itself and what was checked is exactly what ``to_grid`` returns. With
+    float times a grid step may cut a corner of the path by up to ``vmax / 2``."""
     max_iterations: int = 20_000
     """Iterations of the main loop (one tree extension + connection attempt each)."""
     time_budget_s: float = 1.0

@@ -228,3 +228,18 @@ def test_to_grid_holds_before_and_after() -> None:
 def test_invalid_params() -> None:
     with pytest.raises(ValueError, match="optimum_approx_factor"):
         StrrtParams(optimum_approx_factor=0.0)
+
+
+@pytest.mark.parametrize("world", [STATIC, MOVING], ids=["static", "moving"])
+def test_grid_aligned_path_is_its_own_grid(world: np.ndarray) -> None:
+    for params in (StrrtParams(grid_aligned=True), StrrtParams(grid_aligned=True, range=7.0)):
+        res = plan(Q_LEFT, 3.0, Q_RIGHT, world, params, seed=9)
+        assert res.solved
+        times = res.path[:, D]
+        assert np.array_equal(times, np.round(times))
+        grid = res.grid(3)
+        assert np.allclose(grid[(times - 3).astype(int)], res.path[:, :D])
+        for k in range(grid.shape[0] - 1):  # every grid step is a checked motion
+            a, b = np.ascontiguousarray(grid[k]), np.ascontiguousarray(grid[k + 1])
+            assert box_motion_valid(world, 0, a, 3.0 + k, b, 4.0 + k, TIMELINE)
+        assert_velocity(res.path, grid)
