@@ -28,6 +28,9 @@ Differences from OMPL, all deliberate:
   trajectory on the integer grid (``to_grid``) is valid too.
 - Roots and connection counts are recomputed exactly after pruning and rewiring (OMPL updates the root of
   a rewired state but not of its descendants).
+- Not ported: radius rewiring (k-nearest or off only), approximate solutions when unsolved, the
+  start/goal pair check, the distance-between-trees report. Termination (budget, iterations, grid
+  optimum, stall) is this project's; OMPL leaves it to a termination condition.
 
 Validity functions are numba functions ``state_valid(world, r, q, t, timeline) -> bool`` and
 ``motion_valid(world, r, q_a, t_a, q_b, t_b, timeline) -> bool`` (``t_a < t_b``; the planner checks the
