@@ -178,9 +178,27 @@ def build_spec(scene: SceneConfig, visual: bool = True) -> mujoco.MjSpec:
         _add_robot(spec, robot, visual)
     for index, obj in enumerate(scene.objects):
         _add_object(spec, obj, index)
+        if visual:
+            _add_goal_marker(spec, obj, index)
     spec.dedup_assets()
     _start_key(spec, scene)
     return spec
+
+
+def _add_goal_marker(spec: mujoco.MjSpec, obj: ObjectConfig, index: int) -> None:
+    """A translucent copy of the box at its goal, for pictures only: it collides with nothing."""
+    rgba = list(OBJECT_RGBA[index % len(OBJECT_RGBA)])
+    spec.worldbody.add_geom(
+        name=f"goal/{obj.id}",
+        type=_BOX,
+        size=[s / 2 for s in obj.size],
+        pos=list(obj.goal.pos),
+        quat=list(obj.goal.quat),
+        contype=0,
+        conaffinity=0,
+        group=2,
+        rgba=[*rgba[:3], 0.25],
+    )
 
 
 def initial_data(model: mujoco.MjModel, scene: SceneConfig | None = None) -> mujoco.MjData:
@@ -277,7 +295,24 @@ def _fixtures(spec: mujoco.MjSpec, scene: SceneConfig, visual: bool) -> None:
         diffuse=[0.6, 0.6, 0.6],
         specular=[0.2, 0.2, 0.2],
     )
-    _overview_camera(spec, lo, hi)
+    _overview_camera(spec, *_view_bounds(scene))
+
+
+def _view_bounds(scene: SceneConfig) -> tuple[np.ndarray, np.ndarray]:
+    """What a picture of the scene must show: the workspace, every arm standing upright, every obstacle."""
+    pts = [np.array(scene.workspace.lo), np.array(scene.workspace.hi)]
+    below = np.array([ARM_VIEW_RADIUS, ARM_VIEW_RADIUS, 0.0])
+    above = np.array([ARM_VIEW_RADIUS, ARM_VIEW_RADIUS, ARM_VIEW_HEIGHT])
+    for r in scene.robots:
+        base = np.array(r.base.pos)
+        pts += [base - below, base + above]
+    for o in scene.obstacles:
+        c, h = np.array(o.pose.pos), np.array(o.size) / 2
+        pts += [c - h, c + h]
+    stacked = np.array(pts)
+    lo, hi = stacked.min(axis=0), stacked.max(axis=0)
+    lo[2] = max(lo[2], 0.0)
+    return lo, hi
 
 
 def _add_obstacle(spec: mujoco.MjSpec, obstacle: Obstacle) -> None:
@@ -323,10 +358,16 @@ def _walls(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
         )
 
 
+ARM_VIEW_RADIUS = 0.5
+"""Half width (m) around an arm's base that a rendering keeps in view."""
+ARM_VIEW_HEIGHT = 1.0
+"""Height (m) above an arm's base that a rendering keeps in view."""
+
+
 def _overview_camera(spec: mujoco.MjSpec, lo: np.ndarray, hi: np.ndarray) -> None:
     """A camera looking down at the workspace from the front-right, far enough to see all of it."""
-    target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + min(hi[2] - lo[2], 1.2) * 0.35])
-    extent = np.array([hi[0] - lo[0], hi[1] - lo[1], min(hi[2] - lo[2], 1.2)])
+    target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + min(hi[2] - lo[2], 1.4) * 0.35])
+    extent = np.array([hi[0] - lo[0], hi[1] - lo[1], min(hi[2] - lo[2], 1.4)])
     radius = 0.5 * float(np.linalg.norm(extent))
     fovy = 45.0
     distance = 0.8 * radius / math.tan(math.radians(fovy) / 2)
