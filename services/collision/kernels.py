@@ -1,0 +1,903 @@
+"""Compiled collision checks on a :class:`~services.collision.world.World` (numba, single core).
+
+Every check is exact on the approximate model: spheres (robots), oriented boxes (obstacles, floor,
+objects, held boxes). Conventions: functions named ``*_valid`` return True when *free*; every other
+check returns True when something *collides*. A time ``t`` is in trajectory steps.
+
+Broad phase, cheapest first: arm reach spheres (robot pairs), per-link then per-group bounding spheres,
+then the spheres themselves, moved to the world frame only when a group's bound is hit. A state exits at
+its first collision. FK runs link by link (so a link that hits the floor ends the check before the
+wrist is computed) with the Menagerie chain of :mod:`services.kinematics.ur5e` (its ``LOCAL_FRAMES``
+and ``JOINT_AXES``; ``link_frames_into`` computes all eight frames at once, which this early exit cannot
+use); a test pins the two together.
+
+Performance note: every check runs inside one loop nest (:func:`_run`) that reads the world's arrays
+element by element. In numba each array passed to a function that is not inlined, and each view,
+costs reference-count updates that here cost more than the geometry, so the hot path calls only leaf
+helpers small enough for LLVM to inline.
+
+Timelines (other robots' planned motions, :class:`Timeline`): for robot ``o``, step ``k`` holds its
+joints ``q[o, k]`` and what it holds; past its last step a robot stays at its final state; a robot with
+``n_steps[o] == 0`` is not in the world. Between steps the motion is the linear joint interpolation
+(what a trajectory on a time grid means here), so at a fractional ``t`` the other robots' joints are
+interpolated and their spheres recomputed: exact, not inflated. A robot holds a box at a fractional
+``t`` if it holds one at either neighbouring step.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from services.collision.world import HELD_LINK, World
+from services.kinematics.ur5e import JOINT_AXES, LOCAL_FRAMES
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+_L = np.ascontiguousarray(LOCAL_FRAMES)
+_AX = np.ascontiguousarray(JOINT_AXES)
+_EPS = 1e-9
+STATIC, PAIRS = 1, 2
+"""Bits of :func:`_run`'s ``what``: static boxes and self-collision; robot pairs."""
+
+
+class Timeline(NamedTuple):
+    """The other robots' motions, step by step (``R`` robots, capacity ``T`` steps)."""
+
+    n_steps: IntArray  # (R,) steps stored; 0 = robot absent
+    q: Array  # (R, T, 6) joints at each step
+    held_on: BoolArray  # (R, T) holds a box at that step
+    held_pose: Array  # (R, T, 4, 4) the held box's pose in the EE frame
+    held_h: Array  # (R, T, 3) its half extents
+    bound: Array  # (R, T, 4) world sphere holding the robot (and its held box) at that step
+    step_disp: Array  # (R, T) bound on how far any point of it moves from step k to k + 1
+    step_ratio: Array  # (R, T) the same divided by each sphere's radius (max), k to k + 1
+
+
+# ------------------------------------------------------------------------------------ leaf helpers
+
+
+@njit(cache=True)
+def _step(Fr: Array, r: int, i: int, Q: Array, qi: int) -> None:  # pragma: no cover - compiled
+    """``Fr[r, i + 1] = Fr[r, i] · LOCAL_FRAMES[i]``, turned by joint ``Q[qi, r, i - 1]`` (1 ≤ i ≤ 6)."""
+    for a in range(3):
+        m0 = Fr[r, i, a, 0]
+        m1 = Fr[r, i, a, 1]
+        m2 = Fr[r, i, a, 2]
+        for c in range(3):
+            Fr[r, i + 1, a, c] = m0 * _L[i, 0, c] + m1 * _L[i, 1, c] + m2 * _L[i, 2, c]
+        Fr[r, i + 1, a, 3] = m0 * _L[i, 0, 3] + m1 * _L[i, 1, 3] + m2 * _L[i, 2, 3] + Fr[r, i, a, 3]
+    if 1 <= i <= 6:
+        k = _AX[i - 1]
+        ia = (k + 1) % 3
+        ib = (k + 2) % 3
+        cq = math.cos(Q[qi, r, i - 1])
+        sq = math.sin(Q[qi, r, i - 1])
+        for a in range(3):
+            ca = Fr[r, i + 1, a, ia]
+            cb = Fr[r, i + 1, a, ib]
+            Fr[r, i + 1, a, ia] = cq * ca + sq * cb
+            Fr[r, i + 1, a, ib] = -sq * ca + cq * cb
+
+
+@njit(cache=True)
+def _place(Fr: Array, r: int, f: int, src: Array, i: int, dst: Array) -> None:  # pragma: no cover
+    """``dst[r, i] = Fr[r, f] · src[r, i]`` for spheres ``(x, y, z, radius)``."""
+    x = src[r, i, 0]
+    y = src[r, i, 1]
+    z = src[r, i, 2]
+    for a in range(3):
+        dst[r, i, a] = Fr[r, f, a, 0] * x + Fr[r, f, a, 1] * y + Fr[r, f, a, 2] * z + Fr[r, f, a, 3]
+    dst[r, i, 3] = src[r, i, 3]
+
+
+@njit(cache=True)
+def _ss(A: Array, ra: int, ia: int, B: Array, rb: int, ib: int) -> bool:  # pragma: no cover - compiled
+    """Whether spheres ``A[ra, ia]`` and ``B[rb, ib]`` overlap."""
+    dx = A[ra, ia, 0] - B[rb, ib, 0]
+    dy = A[ra, ia, 1] - B[rb, ib, 1]
+    dz = A[ra, ia, 2] - B[rb, ib, 2]
+    rr = A[ra, ia, 3] + B[rb, ib, 3]
+    return dx * dx + dy * dy + dz * dz < rr * rr
+
+
+@njit(cache=True)
+def _sb(S: Array, r: int, i: int, bc: Array, bR: Array, bh: Array, b: int) -> bool:  # pragma: no cover
+    """Whether sphere ``S[r, i]`` overlaps box ``b`` of (centres, axes as columns, half extents)."""
+    dx = S[r, i, 0] - bc[b, 0]
+    dy = S[r, i, 1] - bc[b, 1]
+    dz = S[r, i, 2] - bc[b, 2]
+    d2 = 0.0
+    for a in range(3):
+        u = bR[b, 0, a] * dx + bR[b, 1, a] * dy + bR[b, 2, a] * dz
+        h = bh[b, a]
+        if u > h:
+            d2 += (u - h) * (u - h)
+        elif u < -h:
+            d2 += (u + h) * (u + h)
+    rad = S[r, i, 3]
+    return d2 < rad * rad
+
+
+@njit(cache=True)
+def _bb(
+    ac: Array, aR: Array, ah: Array, a: int, bc: Array, bR: Array, bh: Array, b: int
+) -> bool:  # pragma: no cover - compiled
+    """Whether box ``a`` of the first arrays overlaps box ``b`` of the second (separating axes, 15)."""
+    C = np.empty((3, 3))
+    A = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = aR[a, 0, i] * bR[b, 0, j] + aR[a, 1, i] * bR[b, 1, j] + aR[a, 2, i] * bR[b, 2, j]
+            A[i, j] = abs(C[i, j]) + _EPS
+    d0 = bc[b, 0] - ac[a, 0]
+    d1 = bc[b, 1] - ac[a, 1]
+    d2 = bc[b, 2] - ac[a, 2]
+    t = np.empty(3)
+    for i in range(3):
+        t[i] = aR[a, 0, i] * d0 + aR[a, 1, i] * d1 + aR[a, 2, i] * d2
+    for i in range(3):
+        if abs(t[i]) > ah[a, i] + bh[b, 0] * A[i, 0] + bh[b, 1] * A[i, 1] + bh[b, 2] * A[i, 2]:
+            return False
+    for j in range(3):
+        proj = t[0] * C[0, j] + t[1] * C[1, j] + t[2] * C[2, j]
+        if abs(proj) > ah[a, 0] * A[0, j] + ah[a, 1] * A[1, j] + ah[a, 2] * A[2, j] + bh[b, j]:
+            return False
+    for i in range(3):
+        i1 = (i + 1) % 3
+        i2 = (i + 2) % 3
+        for j in range(3):
+            j1 = (j + 1) % 3
+            j2 = (j + 2) % 3
+            ra = ah[a, i1] * A[i2, j] + ah[a, i2] * A[i1, j]
+            rb = bh[b, j1] * A[i, j2] + bh[b, j2] * A[i, j1]
+            if abs(t[i2] * C[i1, j] - t[i1] * C[i2, j]) > ra + rb:
+                return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _ensure(
+    Fr: Array, sph: Array, wsph: Array, gs: IntArray, gl: IntArray, placed: IntArray, r: int, g: int, st: int
+) -> None:  # pragma: no cover - compiled
+    """Move group ``g``'s spheres to the world frame unless done for this state (stamp ``st``)."""
+    if placed[r, g] != st:
+        f = gl[r, g] + 1
+        for s in range(gs[r, g], gs[r, g + 1]):
+            _place(Fr, r, f, sph, s, wsph)
+        placed[r, g] = st
+
+
+@njit(cache=True)
+def _held_box(
+    Fr: Array, ee: Array, hT: Array, hh: Array, ih: int, r: int, hc: Array, hR: Array, hw: Array
+) -> None:  # pragma: no cover - compiled
+    """World box of robot ``r`` holding ``hT[ih, r]`` (EE frame), half extents ``hh[ih, r]``."""
+    M = np.empty((3, 4))
+    for a in range(3):
+        for c in range(4):
+            M[a, c] = Fr[r, 8, a, 0] * ee[r, 0, c] + Fr[r, 8, a, 1] * ee[r, 1, c] + Fr[r, 8, a, 2] * ee[r, 2, c]
+        M[a, 3] += Fr[r, 8, a, 3]
+    for a in range(3):
+        for c in range(3):
+            hR[r, a, c] = M[a, 0] * hT[ih, r, 0, c] + M[a, 1] * hT[ih, r, 1, c] + M[a, 2] * hT[ih, r, 2, c]
+        hc[r, a] = M[a, 0] * hT[ih, r, 0, 3] + M[a, 1] * hT[ih, r, 1, 3] + M[a, 2] * hT[ih, r, 2, 3] + M[a, 3]
+        hw[r, a] = hh[ih, r, a]
+
+
+@njit(cache=True)
+def _box_vs_robot(
+    Fr: Array,
+    sph: Array,
+    wsph: Array,
+    wl: Array,
+    wg: Array,
+    lg: IntArray,
+    gs: IntArray,
+    gl: IntArray,
+    placed: IntArray,
+    st: int,
+    r: int,
+    max_link: int,
+    bc: Array,
+    bR: Array,
+    bh: Array,
+    b: int,
+) -> bool:  # pragma: no cover - compiled
+    """Whether box ``b`` hits robot ``r``'s links ``<= max_link`` (placed)."""
+    for link in range(max_link + 1):
+        if wl[r, link, 3] <= 0.0 or not _sb(wl, r, link, bc, bR, bh, b):
+            continue
+        for g in range(lg[r, link], lg[r, link + 1]):
+            if not _sb(wg, r, g, bc, bR, bh, b):
+                continue
+            _ensure(Fr, sph, wsph, gs, gl, placed, r, g, st)
+            for s in range(gs[r, g], gs[r, g + 1]):
+                if _sb(wsph, r, s, bc, bR, bh, b):
+                    return True
+    return False
+
+
+# ------------------------------------------------------------------------------------------- core
+
+
+@njit(cache=True)
+def _run(
+    world: World,
+    Q: Array,
+    T: Array,
+    present: BoolArray,
+    hon: BoolArray,
+    hT: Array,
+    hh: Array,
+    focus: int,
+    what: int,
+    stop_first: bool,
+    out: BoolArray,
+) -> int:  # pragma: no cover - compiled
+    """Check states ``Q`` ``(n, R, 6)`` at times ``T``; ``out[i]`` = state ``i`` collides.
+
+    ``present``/``hon`` ``(n or 1, R)``: which robots exist and hold a box (``hT`` ``(n or 1, R, 4,
+    4)`` in the EE frame, ``hh`` half extents). ``focus``: ``-1`` checks every robot, else only robot
+    ``focus`` (its static boxes, self, and pairs that include it). ``what``: bits :data:`STATIC`,
+    :data:`PAIRS`. With ``stop_first`` the loop ends at the first colliding state. Returns the first
+    colliding index, or -1.
+    """
+    Fr = world.frames
+    sph = world.sph
+    wsph = world.wsph
+    gbd = world.grp_bound
+    wg = world.wgrp
+    lbd = world.link_bound
+    wl = world.wlink
+    lg = world.link_grp
+    gs = world.grp_start
+    gl = world.grp_link
+    spairs = world.self_pairs
+    nself = world.n_self
+    bc = world.box_c
+    bR = world.box_rot
+    bh = world.box_h
+    bon = world.box_on
+    bt0 = world.box_t0
+    bt1 = world.box_t1
+    minl = world.box_min_link
+    ee = world.ee_flange
+    placed = world.placed
+    hc = world.held_c
+    hR = world.held_rot
+    hw = world.held_hw
+    hnow = world.held_now
+    sh = world.shoulder
+    reach = world.reach
+    R = world.n_robots
+    nb = bc.shape[0]
+    first = -1
+    for i in range(Q.shape[0]):
+        world.stamp[0] += 1
+        st = world.stamp[0]
+        t = T[i] if T.shape[0] > 1 else T[0]
+        ip = i if present.shape[0] > 1 else 0
+        ih = i if hon.shape[0] > 1 else 0
+        hit = False
+        # --- kinematics, link by link, each link against the static boxes; then the held box
+        for r in range(R):
+            hnow[r] = False
+            if not present[ip, r]:
+                continue
+            check = (what & STATIC) != 0 and (focus < 0 or focus == r)
+            for link in range(8):
+                _step(Fr, r, link, Q, i)
+                if lbd[r, link, 3] <= 0.0:
+                    wl[r, link, 3] = -1.0
+                    continue
+                _place(Fr, r, link + 1, lbd, link, wl)
+                for g in range(lg[r, link], lg[r, link + 1]):
+                    _place(Fr, r, link + 1, gbd, g, wg)
+                if not check:
+                    continue
+                for b in range(nb):
+                    if minl[r, b] > link or not bon[b] or t < bt0[b] or t > bt1[b]:
+                        continue
+                    if not _sb(wl, r, link, bc, bR, bh, b):
+                        continue
+                    for g in range(lg[r, link], lg[r, link + 1]):
+                        if not _sb(wg, r, g, bc, bR, bh, b):
+                            continue
+                        _ensure(Fr, sph, wsph, gs, gl, placed, r, g, st)
+                        for s in range(gs[r, g], gs[r, g + 1]):
+                            if _sb(wsph, r, s, bc, bR, bh, b):
+                                hit = True
+                                break
+                        if hit:
+                            break
+                    if hit:
+                        break
+                if hit:
+                    break
+            if hit:
+                break
+            if hon[ih, r]:
+                _held_box(Fr, ee, hT, hh, ih, r, hc, hR, hw)
+                hnow[r] = True
+                if check:
+                    for b in range(nb):
+                        if minl[r, b] > HELD_LINK or not bon[b] or t < bt0[b] or t > bt1[b]:
+                            continue
+                        if _bb(hc, hR, hw, r, bc, bR, bh, b):
+                            hit = True
+                            break
+                    if hit:
+                        break
+        # --- self-collision (group pairs MuJoCo checks) and the held box against the own arm
+        if not hit and (what & STATIC) != 0:
+            for r in range(R):
+                if not present[ip, r] or (focus >= 0 and focus != r):
+                    continue
+                for p in range(nself[r]):
+                    ga = spairs[r, p, 0]
+                    gb = spairs[r, p, 1]
+                    if not _ss(wg, r, ga, wg, r, gb):
+                        continue
+                    _ensure(Fr, sph, wsph, gs, gl, placed, r, ga, st)
+                    _ensure(Fr, sph, wsph, gs, gl, placed, r, gb, st)
+                    for x in range(gs[r, ga], gs[r, ga + 1]):
+                        if not _ss(wsph, r, x, wg, r, gb):
+                            continue
+                        for y in range(gs[r, gb], gs[r, gb + 1]):
+                            if _ss(wsph, r, x, wsph, r, y):
+                                hit = True
+                                break
+                        if hit:
+                            break
+                    if hit:
+                        break
+                if hit:
+                    break
+                # link 6 (wrist 3 and the tool) is rigid with the held box: not tested against it
+                if hnow[r] and _box_vs_robot(Fr, sph, wsph, wl, wg, lg, gs, gl, placed, st, r, 5, hc, hR, hw, r):
+                    hit = True
+                    break
+        # --- robot pairs
+        if not hit and (what & PAIRS) != 0:
+            for a in range(R):
+                if not present[ip, a]:
+                    continue
+                for b in range(a + 1, R):
+                    if not present[ip, b] or (focus >= 0 and a != focus and b != focus):
+                        continue
+                    ra = reach[a]
+                    rb = reach[b]
+                    if hnow[a]:
+                        ra = max(ra, _dist3(hc, a, sh, a) + _norm3(hw, a))
+                    if hnow[b]:
+                        rb = max(rb, _dist3(hc, b, sh, b) + _norm3(hw, b))
+                    if _dist3(sh, a, sh, b) >= ra + rb:
+                        continue
+                    for la in range(8):
+                        if wl[a, la, 3] <= 0.0:
+                            continue
+                        for lb in range(8):
+                            if wl[b, lb, 3] <= 0.0 or not _ss(wl, a, la, wl, b, lb):
+                                continue
+                            for ga in range(lg[a, la], lg[a, la + 1]):
+                                if not _ss(wg, a, ga, wl, b, lb):
+                                    continue
+                                for gb in range(lg[b, lb], lg[b, lb + 1]):
+                                    if not _ss(wg, a, ga, wg, b, gb):
+                                        continue
+                                    _ensure(Fr, sph, wsph, gs, gl, placed, a, ga, st)
+                                    _ensure(Fr, sph, wsph, gs, gl, placed, b, gb, st)
+                                    for x in range(gs[a, ga], gs[a, ga + 1]):
+                                        if not _ss(wsph, a, x, wg, b, gb):
+                                            continue
+                                        for y in range(gs[b, gb], gs[b, gb + 1]):
+                                            if _ss(wsph, a, x, wsph, b, y):
+                                                hit = True
+                                                break
+                                        if hit:
+                                            break
+                                    if hit:
+                                        break
+                                if hit:
+                                    break
+                            if hit:
+                                break
+                        if hit:
+                            break
+                    if not hit and hnow[a]:
+                        hit = _box_vs_robot(Fr, sph, wsph, wl, wg, lg, gs, gl, placed, st, b, 7, hc, hR, hw, a)
+                    if not hit and hnow[b]:
+                        hit = _box_vs_robot(Fr, sph, wsph, wl, wg, lg, gs, gl, placed, st, a, 7, hc, hR, hw, b)
+                    if not hit and hnow[a] and hnow[b]:
+                        hit = _bb(hc, hR, hw, a, hc, hR, hw, b)
+                    if hit:
+                        break
+                if hit:
+                    break
+        out[i] = hit
+        if hit:
+            if first < 0:
+                first = i
+            if stop_first:
+                return first
+    return first
+
+
+@njit(cache=True)
+def _dist3(A: Array, i: int, B: Array, j: int) -> float:  # pragma: no cover - compiled
+    dx = A[i, 0] - B[j, 0]
+    dy = A[i, 1] - B[j, 1]
+    dz = A[i, 2] - B[j, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True)
+def _norm3(A: Array, i: int) -> float:  # pragma: no cover - compiled
+    return math.sqrt(A[i, 0] * A[i, 0] + A[i, 1] * A[i, 1] + A[i, 2] * A[i, 2])
+
+
+# ---------------------------------------------------------------------------------------- checks
+
+
+@njit(cache=True)
+def _one(world: World, r: int, q: Array) -> Array:  # pragma: no cover - compiled
+    """``(1, R, 6)`` states with robot ``r`` at ``q`` (others zero)."""
+    Q = np.zeros((1, world.n_robots, 6))
+    for j in range(6):
+        Q[0, r, j] = q[j]
+    return Q
+
+
+@njit(cache=True)
+def _only(world: World, r1: int, r2: int) -> BoolArray:  # pragma: no cover - compiled
+    """``(1, R)`` presence: robots ``r1`` and ``r2`` (``-1``: none)."""
+    present = np.zeros((1, world.n_robots), dtype=np.bool_)
+    present[0, r1] = True
+    if r2 >= 0:
+        present[0, r2] = True
+    return present
+
+
+@njit(cache=True)
+def _own_held(world: World) -> tuple[BoolArray, Array, Array]:  # pragma: no cover - compiled
+    R = world.n_robots
+    return world.held_on.reshape((1, R)), world.held_pose.reshape((1, R, 4, 4)), world.held_h.reshape((1, R, 3))
+
+
+@njit(cache=True)
+def world_frames(world: World, r: int, q: Array) -> Array:  # pragma: no cover - compiled
+    """``(8, 4, 4)`` world poses of robot ``r``'s link frames at joints ``q``."""
+    Q = _one(world, r, q)
+    for i in range(8):
+        _step(world.frames, r, i, Q, 0)
+    out = np.zeros((8, 4, 4))
+    for i in range(8):
+        for a in range(3):
+            for c in range(4):
+                out[i, a, c] = world.frames[r, i + 1, a, c]
+        out[i, 3, 3] = 1.0
+    return out
+
+
+@njit(cache=True)
+def robot_spheres(world: World, r: int, q: Array) -> Array:  # pragma: no cover - compiled
+    """``(S_r, 4)`` world spheres of robot ``r`` at joints ``q``."""
+    Q = _one(world, r, q)
+    for i in range(8):
+        _step(world.frames, r, i, Q, 0)
+    out = np.empty((world.n_sph[r], 4))
+    for g in range(world.n_grp[r]):
+        f = world.grp_link[r, g] + 1
+        for s in range(world.grp_start[r, g], world.grp_start[r, g + 1]):
+            _place(world.frames, r, f, world.sph, s, world.wsph)
+            for a in range(4):
+                out[s, a] = world.wsph[r, s, a]
+    return out
+
+
+@njit(cache=True)
+def held_box_world(world: World, r: int, q: Array) -> Array:  # pragma: no cover - compiled
+    """World 4×4 pose of the box robot ``r`` holds (``world.held_pose[r]``) at joints ``q``."""
+    Q = _one(world, r, q)
+    for i in range(8):
+        _step(world.frames, r, i, Q, 0)
+    _, hT, hh = _own_held(world)
+    _held_box(world.frames, world.ee_flange, hT, hh, 0, r, world.held_c, world.held_rot, world.held_hw)
+    out = np.eye(4)
+    for a in range(3):
+        for c in range(3):
+            out[a, c] = world.held_rot[r, a, c]
+        out[a, 3] = world.held_c[r, a]
+    return out
+
+
+@njit(cache=True)
+def robot_vs_static(world: World, r: int, q: Array, t: float = 0.0) -> bool:  # pragma: no cover
+    """Whether robot ``r`` at ``q`` (with its held box, if any) hits a static box or itself at time ``t``."""
+    hon, hT, hh = _own_held(world)
+    out = np.zeros(1, dtype=np.bool_)
+    T = np.full(1, t)
+    return _run(world, _one(world, r, q), T, _only(world, r, -1), hon, hT, hh, r, STATIC, True, out) >= 0
+
+
+@njit(cache=True)
+def robot_vs_robot(world: World, r1: int, q1: Array, r2: int, q2: Array) -> bool:  # pragma: no cover
+    """Whether robots ``r1`` at ``q1`` and ``r2`` at ``q2`` (with their held boxes) hit each other."""
+    Q = _one(world, r1, q1)
+    for j in range(6):
+        Q[0, r2, j] = q2[j]
+    hon, hT, hh = _own_held(world)
+    out = np.zeros(1, dtype=np.bool_)
+    return _run(world, Q, np.zeros(1), _only(world, r1, r2), hon, hT, hh, -1, PAIRS, True, out) >= 0
+
+
+@njit(cache=True)
+def held_vs_static(world: World, r: int, q: Array, t: float = 0.0) -> bool:  # pragma: no cover
+    """Whether robot ``r``'s held box at joints ``q`` hits a static box (False when it holds none)."""
+    if not world.held_on[r]:
+        return False
+    H = held_box_world(world, r, q)
+    c = np.empty((1, 3))
+    Rm = np.empty((1, 3, 3))
+    h = np.empty((1, 3))
+    for a in range(3):
+        c[0, a] = H[a, 3]
+        h[0, a] = world.held_h[r, a]
+        for k in range(3):
+            Rm[0, a, k] = H[a, k]
+    for b in range(world.box_c.shape[0]):
+        if world.box_min_link[r, b] > HELD_LINK or not world.box_on[b]:
+            continue
+        if not world.box_t0[b] <= t <= world.box_t1[b]:
+            continue
+        if _bb(c, Rm, h, 0, world.box_c, world.box_rot, world.box_h, b):
+            return True
+    return False
+
+
+@njit(cache=True)
+def check_batch(world: World, qs_all: Array, t: float = 0.0) -> BoolArray:  # pragma: no cover - compiled
+    """``(n,)`` collision flags of full states ``qs_all`` ``(n, R, 6)`` (True = colliding).
+
+    Static boxes present at time ``t``, self-collision and every robot pair, with the world's held boxes.
+    """
+    n = qs_all.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    present = np.ones((1, world.n_robots), dtype=np.bool_)
+    hon, hT, hh = _own_held(world)
+    _run(world, qs_all, np.full(1, t), present, hon, hT, hh, -1, STATIC | PAIRS, False, out)
+    return out
+
+
+@njit(cache=True)
+def check_state(world: World, qs: Array, t: float = 0.0) -> bool:  # pragma: no cover - compiled
+    """Whether the full state ``qs`` ``(R, 6)`` collides (see :func:`check_batch`)."""
+    return check_batch(world, qs.reshape((1, qs.shape[0], 6)), t)[0]
+
+
+# ------------------------------------------------------------------------------------- timelines
+
+
+@njit(cache=True)
+def _mul(A: Array, B: Array) -> Array:  # pragma: no cover - compiled
+    """``A · B`` for 4×4 poses (no BLAS: numba's ``@`` needs SciPy)."""
+    out = np.zeros((4, 4))
+    for r in range(4):
+        for c in range(4):
+            out[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c] + A[r, 3] * B[3, c]
+    return out
+
+
+@njit(cache=True)
+def _held_lever(world: World, r: int, T_rel: Array, h: Array) -> tuple[float, float]:  # pragma: no cover
+    """(distance bound of the held box's points from the flange origin, its smallest half extent)."""
+    E = _mul(world.ee_flange[r], T_rel)
+    ext = math.sqrt(E[0, 3] ** 2 + E[1, 3] ** 2 + E[2, 3] ** 2) + math.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2)
+    return ext, max(min(h[0], min(h[1], h[2])), 1e-3)
+
+
+@njit(cache=True)
+def _held_disp(world: World, r: int, q_a: Array, q_b: Array, ext: float) -> float:  # pragma: no cover
+    """Bound on how far a held-box point moves between joints ``q_a`` and ``q_b``."""
+    d = 0.0
+    for j in range(6):
+        lev = ext
+        for i in range(j + 2, 8):
+            lev += world.chain[i]
+        d += abs(q_b[j] - q_a[j]) * lev
+    return d
+
+
+@njit(cache=True)
+def _fill_inputs(
+    world: World,
+    tl: Timeline,
+    r: int,
+    q: Array,
+    t: float,
+    i: int,
+    Q: Array,
+    present: BoolArray,
+    hon: BoolArray,
+    hT: Array,
+    hh: Array,
+) -> None:  # pragma: no cover - compiled
+    """Row ``i`` of :func:`_run`'s inputs: robot ``r`` at ``q``, the others at their timeline state at ``t``."""
+    R = world.n_robots
+    for j in range(6):
+        Q[i, r, j] = q[j]
+    present[i, r] = True
+    hon[i, r] = world.held_on[r]
+    if world.held_on[r]:
+        hT[i, r] = world.held_pose[r]
+        hh[i, r] = world.held_h[r]
+    # robot r's reach (plus its held box) against each other robot's bound over the step around t
+    my = world.reach[r]
+    if world.held_on[r]:
+        ext, _ = _held_lever(world, r, world.held_pose[r], world.held_h[r])
+        tot = ext
+        for k in range(2, 8):
+            tot += world.chain[k]
+        my = max(my, tot)
+    for o in range(R):
+        present[i, o] = o == r
+        if o == r:
+            continue
+        n = tl.n_steps[o]
+        if n == 0:
+            continue
+        k = int(math.floor(t))
+        if k < 0:
+            k = 0
+        alpha = t - k
+        if k >= n - 1:
+            k = n - 1
+            alpha = 0.0
+        rad = tl.bound[o, k, 3] + (tl.step_disp[o, k] if alpha > 0.0 else 0.0)
+        dx = tl.bound[o, k, 0] - world.shoulder[r, 0]
+        dy = tl.bound[o, k, 1] - world.shoulder[r, 1]
+        dz = tl.bound[o, k, 2] - world.shoulder[r, 2]
+        if dx * dx + dy * dy + dz * dz >= (rad + my) ** 2:
+            continue
+        present[i, o] = True
+        for j in range(6):
+            v = tl.q[o, k, j]
+            Q[i, o, j] = v + alpha * (tl.q[o, k + 1, j] - v) if alpha > 0.0 else v
+        kh = k
+        held = tl.held_on[o, k]
+        if not held and alpha > 0.0 and tl.held_on[o, k + 1]:
+            held = True
+            kh = k + 1
+        hon[i, o] = held
+        if held:
+            hT[i, o] = tl.held_pose[o, kh]
+            hh[i, o] = tl.held_h[o, kh]
+
+
+@njit(cache=True)
+def _inputs(world: World, n: int) -> tuple[Array, BoolArray, BoolArray, Array, Array, Array]:  # pragma: no cover
+    R = world.n_robots
+    return (
+        np.zeros((n, R, 6)),
+        np.zeros((n, R), dtype=np.bool_),
+        np.zeros((n, R), dtype=np.bool_),
+        np.zeros((n, R, 4, 4)),
+        np.zeros((n, R, 3)),
+        np.zeros(n),
+    )
+
+
+@njit(cache=True)
+def state_valid(world: World, r: int, q: Array, t: float, timeline: Timeline) -> bool:  # pragma: no cover
+    """Whether robot ``r`` at ``q`` (with its held box) is free at time ``t``: static, self, timeline."""
+    Q, present, hon, hT, hh, T = _inputs(world, 1)
+    _fill_inputs(world, timeline, r, q, t, 0, Q, present, hon, hT, hh)
+    T[0] = t
+    out = np.zeros(1, dtype=np.bool_)
+    return _run(world, Q, T, present, hon, hT, hh, r, STATIC | PAIRS, True, out) < 0
+
+
+@njit(cache=True)
+def motion_substeps(
+    world: World, r: int, q_a: Array, t_a: float, q_b: Array, t_b: float, timeline: Timeline
+) -> int:  # pragma: no cover - compiled
+    """How many equal sub-steps :func:`motion_valid` splits a motion into (at least 1).
+
+    Robot ``r``'s spheres move at most ``sum_j |Δq_j| · lever[s, j]`` (lever: a bound on the distance
+    from joint j's axis); each sub-step keeps that below ``fraction · radius`` for every sphere and
+    for its held box (radius: its smallest half extent). The other robots' ``step_ratio`` bounds their
+    spheres' motion in radii per step; the sub-steps keep that below ``fraction`` as well.
+    """
+    need = 0.0
+    for s in range(world.n_sph[r]):
+        d = 0.0
+        for j in range(6):
+            d += abs(q_b[j] - q_a[j]) * world.lever[r, s, j]
+        need = max(need, d / world.sph[r, s, 3])
+    if world.held_on[r]:
+        ext, small = _held_lever(world, r, world.held_pose[r], world.held_h[r])
+        need = max(need, _held_disp(world, r, q_a, q_b, ext) / small)
+    lo = min(t_a, t_b)
+    hi = max(t_a, t_b)
+    other = 0.0
+    for o in range(world.n_robots):
+        n = timeline.n_steps[o]
+        if o == r or n < 2:
+            continue
+        for k in range(max(int(math.floor(lo)), 0), min(int(math.ceil(hi)), n - 1)):
+            other = max(other, timeline.step_ratio[o, k])
+    need = max(need, other * (hi - lo))
+    return max(1, int(math.ceil(need / world.fraction)))
+
+
+@njit(cache=True)
+def motion_valid(
+    world: World, r: int, q_a: Array, t_a: float, q_b: Array, t_b: float, timeline: Timeline
+) -> bool:  # pragma: no cover - compiled
+    """Whether the straight joint-space motion ``(q_a, t_a) → (q_b, t_b)`` of robot ``r`` is free.
+
+    Checks the states at ``i / n`` for ``i = 1 … n`` (the start state is taken as checked already),
+    ``n`` from :func:`motion_substeps`: between two checked states no sphere of any robot moves by
+    more than ``world.fraction`` (default 0.5) of its radius.
+    """
+    n = motion_substeps(world, r, q_a, t_a, q_b, t_b, timeline)
+    Q, present, hon, hT, hh, T = _inputs(world, n)
+    q = np.empty(6)
+    for i in range(n):
+        s = (i + 1) / n
+        for j in range(6):
+            q[j] = q_a[j] + s * (q_b[j] - q_a[j])
+        T[i] = t_a + s * (t_b - t_a)
+        _fill_inputs(world, timeline, r, q, T[i], i, Q, present, hon, hT, hh)
+    out = np.zeros(n, dtype=np.bool_)
+    return _run(world, Q, T, present, hon, hT, hh, r, STATIC | PAIRS, True, out) < 0
+
+
+@njit(cache=True)
+def _fill_step(world: World, tl: Timeline, o: int, k: int) -> None:  # pragma: no cover - compiled
+    """Bound of robot ``o`` at step ``k`` and its displacement bounds from step ``k`` to ``k + 1``."""
+    sph = robot_spheres(world, o, tl.q[o, k])
+    c = world.shoulder[o]
+    rad = 0.0
+    for s in range(sph.shape[0]):
+        d = math.sqrt((sph[s, 0] - c[0]) ** 2 + (sph[s, 1] - c[1]) ** 2 + (sph[s, 2] - c[2]) ** 2) + sph[s, 3]
+        rad = max(rad, d)
+    if tl.held_on[o, k]:
+        H = _mul(_mul(world_frames(world, o, tl.q[o, k])[7], world.ee_flange[o]), tl.held_pose[o, k])
+        h = tl.held_h[o, k]
+        d = math.sqrt((H[0, 3] - c[0]) ** 2 + (H[1, 3] - c[1]) ** 2 + (H[2, 3] - c[2]) ** 2)
+        rad = max(rad, d + math.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2))
+    tl.bound[o, k, 0] = c[0]
+    tl.bound[o, k, 1] = c[1]
+    tl.bound[o, k, 2] = c[2]
+    tl.bound[o, k, 3] = rad
+    tl.step_disp[o, k] = 0.0
+    tl.step_ratio[o, k] = 0.0
+    if k >= tl.n_steps[o] - 1:
+        return
+    qa = tl.q[o, k]
+    qb = tl.q[o, k + 1]
+    disp = 0.0
+    ratio = 0.0
+    for s in range(world.n_sph[o]):
+        d = 0.0
+        for j in range(6):
+            d += abs(qb[j] - qa[j]) * world.lever[o, s, j]
+        disp = max(disp, d)
+        ratio = max(ratio, d / world.sph[o, s, 3])
+    for kk in (k, k + 1):
+        if tl.held_on[o, kk]:
+            ext, small = _held_lever(world, o, tl.held_pose[o, kk], tl.held_h[o, kk])
+            d = _held_disp(world, o, qa, qb, ext)
+            disp = max(disp, d)
+            ratio = max(ratio, d / small)
+            if kk == k + 1 and not tl.held_on[o, k]:
+                disp += ext  # a box picked up between the steps appears near the flange
+    tl.step_disp[o, k] = disp
+    tl.step_ratio[o, k] = ratio
+
+
+@njit(cache=True)
+def fill_timeline(world: World, tl: Timeline, o: int) -> None:  # pragma: no cover - compiled
+    """Recompute robot ``o``'s per-step bounds after its ``q``/``held_*`` rows were written."""
+    for k in range(tl.n_steps[o]):
+        _fill_step(world, tl, o, k)
+
+
+def empty_timeline(world: World, capacity: int = 1) -> Timeline:
+    """A timeline with no robot in it, room for ``capacity`` steps per robot."""
+    R, T = world.n_robots, max(1, int(capacity))
+    return Timeline(
+        n_steps=np.zeros(R, dtype=np.int64),
+        q=np.zeros((R, T, 6)),
+        held_on=np.zeros((R, T), dtype=np.bool_),
+        held_pose=np.tile(np.eye(4), (R, T, 1, 1)),
+        held_h=np.zeros((R, T, 3)),
+        bound=np.zeros((R, T, 4)),
+        step_disp=np.zeros((R, T)),
+        step_ratio=np.zeros((R, T)),
+    )
+
+
+def with_trajectory(
+    world: World,
+    timeline: Timeline,
+    r: int,
+    qs: Array,
+    held_on: BoolArray | None = None,
+    held_pose: Array | None = None,
+    held_h: Array | None = None,
+) -> Timeline:
+    """``timeline`` with robot ``r``'s motion set to joints ``qs`` ``(n, 6)`` (and what it holds per step).
+
+    Grows the capacity when needed (returning a new timeline); otherwise edits ``timeline`` in place
+    and returns it. ``held_on`` is ``(n,)``; ``held_pose`` / ``held_h`` are per step ``(n, 4, 4)`` /
+    ``(n, 3)`` or one value for all steps. ``qs`` of length 0 removes the robot.
+    """
+    q = np.ascontiguousarray(qs, dtype=np.float64).reshape(-1, 6)
+    n = len(q)
+    tl = timeline
+    if n > tl.q.shape[1]:
+        bigger = empty_timeline(world, max(n, 2 * tl.q.shape[1]))
+        T = tl.q.shape[1]
+        for name in Timeline._fields[1:]:
+            getattr(bigger, name)[:, :T] = getattr(tl, name)
+        bigger.n_steps[:] = tl.n_steps
+        tl = bigger
+    tl.q[r, :n] = q
+    tl.held_on[r, :n] = False if held_on is None else np.asarray(held_on, dtype=np.bool_)
+    if held_pose is not None:
+        tl.held_pose[r, :n] = np.asarray(held_pose, dtype=np.float64)
+    if held_h is not None:
+        tl.held_h[r, :n] = np.asarray(held_h, dtype=np.float64)
+    tl.n_steps[r] = n
+    fill_timeline(world, tl, r)
+    return tl
+
+
+def sphere_sphere(a: Array, b: Array) -> bool:
+    """Whether spheres ``(x, y, z, r)`` overlap (the compiled test)."""
+    A = np.asarray(a, dtype=np.float64).reshape(1, 1, 4)
+    B = np.asarray(b, dtype=np.float64).reshape(1, 1, 4)
+    return bool(_ss(A, 0, 0, B, 0, 0))
+
+
+def sphere_box(s: Array, c: Array, R: Array, h: Array) -> bool:
+    """Whether sphere ``s`` overlaps the box (centre ``c``, axes = columns of ``R``, half extents ``h``)."""
+    f = np.float64
+    S = np.asarray(s, dtype=f).reshape(1, 1, 4)
+    return bool(
+        _sb(
+            S,
+            0,
+            0,
+            np.asarray(c, dtype=f).reshape(1, 3),
+            np.asarray(R, dtype=f).reshape(1, 3, 3),
+            np.asarray(h, dtype=f).reshape(1, 3),
+            0,
+        )
+    )
+
+
+def box_box(cA: Array, RA: Array, hA: Array, cB: Array, RB: Array, hB: Array) -> bool:
+    """Whether two oriented boxes overlap."""
+    f = np.float64
+    return bool(
+        _bb(
+            np.asarray(cA, dtype=f).reshape(1, 3),
+            np.asarray(RA, dtype=f).reshape(1, 3, 3),
+            np.asarray(hA, dtype=f).reshape(1, 3),
+            0,
+            np.asarray(cB, dtype=f).reshape(1, 3),
+            np.asarray(RB, dtype=f).reshape(1, 3, 3),
+            np.asarray(hB, dtype=f).reshape(1, 3),
+            0,
+        )
+    )

@@ -1,0 +1,343 @@
+"""The collision world of a scene, packed in flat float64/int64 arrays that numba code reads directly.
+
+A :class:`World` holds, for ``R`` robots (padded to the largest sphere/group count):
+
+- the sphere models (:mod:`services.collision.spheres`) in link frames, grouped, with local bounding
+  spheres per group and per link, and the self-collision group pairs that mirror MuJoCo's filter;
+- each robot's mount pose, its EE frame in the flange frame, and a configuration-free reach sphere
+  (centre on the shoulder-pan axis, radius bounding every sphere) for the arm-level broad phase;
+- static oriented boxes: the floor (a 1 m thick slab under z = 0), the obstacles, and for every
+  object a box at its start pose and one at its goal pose; a box counts at time ``t`` when
+  ``box_on[b]`` and ``box_t0[b] <= t <= box_t1[b]`` (goal boxes start off: ``t0 = +inf``);
+- ``box_min_link[r, b]``: robot ``r`` tests box ``b`` only with links ``>= box_min_link`` (its held
+  box counts as link 7); ``IGNORE`` skips the box. The boxes a robot's base stands on (its mount, the
+  floor under it) are ignored for links 0–1: the shoulder capsule hovers 3 mm above the mounting face
+  and only turns about its normal, which a 2 mm margin would flag everywhere;
+- the held box of each robot: ``held_on[r]``, its pose in the EE frame ``held_pose[r]`` and half extents
+  ``held_h[r]``. The holder's link 6 (wrist 3 and the tool) never collides with its own held box;
+- scratch buffers for the kernels (a world is not to be shared between threads).
+
+The arrays may be edited in place between checks (e.g. ``box_on``, ``held_*``) by code that knows what
+it changes; the helpers :func:`set_held` and :func:`set_box_interval` do the common edits.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from retamp.errors import InvalidInputError
+from schemas import SceneConfig
+from services.collision.spheres import (
+    DEFAULT_EXCESS,
+    DEFAULT_MARGIN,
+    DEFAULT_TOOL_EXCESS,
+    N_LINKS,
+    SphereModel,
+    robot_sphere_model,
+)
+from services.kinematics.frames import ee_in_flange, mount_matrix, pose_matrix
+from services.kinematics.ur5e import LOCAL_FRAMES
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+IGNORE = 99
+"""``box_min_link`` value that makes a robot skip a box entirely."""
+HELD_LINK = 7
+"""The link index the held box counts as in ``box_min_link``."""
+FLOOR_HALF = (1000.0, 1000.0, 0.5)
+DEFAULT_FRACTION = 0.5
+""":func:`~services.collision.kernels.motion_valid` checks states so close that no sphere moves more
+than this fraction of its radius between two of them."""
+SUPPORT_DISTANCE = 0.01
+"""A box within this distance (m) of a robot's base origin supports the robot."""
+KIND_FLOOR, KIND_OBSTACLE, KIND_OBJECT = 0, 1, 2
+
+
+class World(NamedTuple):
+    """Everything the kernels read; see the module docstring. ``R`` robots, ``S``/``G`` padded."""
+
+    n_robots: int
+    mount: Array  # (R, 4, 4) world pose of the mount frame
+    ee_flange: Array  # (R, 4, 4) EE frame in the flange (link 7) frame
+    sph: Array  # (R, S, 4) spheres in their link frames
+    n_sph: IntArray  # (R,)
+    grp_start: IntArray  # (R, G + 1) sphere ranges of the groups (padded with n_sph)
+    grp_link: IntArray  # (R, G)
+    grp_bound: Array  # (R, G, 4) local bounding sphere of each group
+    n_grp: IntArray  # (R,)
+    link_grp: IntArray  # (R, 9) group ranges of the links
+    link_bound: Array  # (R, 8, 4) local bounding sphere of each link (radius < 0: no spheres)
+    self_pairs: IntArray  # (R, P, 2) group pairs checked for self-collision
+    n_self: IntArray  # (R,)
+    lever: Array  # (R, S, 6) |sphere displacement| <= sum_j |dq_j| * lever[.., j]
+    chain: Array  # (8,) |link origin - parent origin| (for lever bounds of held boxes)
+    shoulder: Array  # (R, 3) world position of the shoulder-pan axis point (link 1 origin)
+    reach: Array  # (R,) radius around ``shoulder`` that holds every sphere in any configuration
+    box_c: Array  # (B, 3)
+    box_rot: Array  # (B, 3, 3) columns: box axes in world
+    box_h: Array  # (B, 3)
+    box_on: BoolArray  # (B,)
+    box_t0: Array  # (B,)
+    box_t1: Array  # (B,)
+    box_kind: IntArray  # (B,)
+    box_min_link: IntArray  # (R, B)
+    held_on: BoolArray  # (R,)
+    held_pose: Array  # (R, 4, 4) held box pose in the EE frame
+    held_h: Array  # (R, 3)
+    fraction: float
+    # scratch
+    frames: Array  # (R, 9, 4, 4): slot 0 the mount, slot l + 1 link l (world poses)
+    wsph: Array  # (R, S, 4)
+    wgrp: Array  # (R, G, 4)
+    wlink: Array  # (R, 8, 4)
+    placed: IntArray  # (R, G) stamp of the last placement of a group's spheres
+    stamp: IntArray  # (1,)
+    held_c: Array  # (R, 3) world centre of the held box (valid after a check placed it)
+    held_rot: Array  # (R, 3, 3) its world axes
+    held_hw: Array  # (R, 3) its half extents
+    held_now: BoolArray  # (R,) whether a held box is placed for the current check
+    q_tmp: Array  # (R, 6)
+
+
+class WorldInfo(NamedTuple):
+    """Names for the indices of a :class:`World`."""
+
+    robots: tuple[str, ...]
+    boxes: tuple[str, ...]
+    object_start: dict[str, int]
+    object_goal: dict[str, int]
+    models: tuple[SphereModel, ...]
+
+
+def _bound(spheres: Array) -> Array:
+    """A sphere containing every sphere of ``spheres`` (centre: their bounding box centre)."""
+    if len(spheres) == 0:
+        return np.array([0.0, 0.0, 0.0, -1.0])
+    lo = (spheres[:, :3] - spheres[:, 3:]).min(axis=0)
+    hi = (spheres[:, :3] + spheres[:, 3:]).max(axis=0)
+    c = (lo + hi) / 2.0
+    r = float((np.linalg.norm(spheres[:, :3] - c, axis=1) + spheres[:, 3]).max())
+    return np.array([*c, r])
+
+
+def _point_box_distance(p: Array, c: Array, R: Array, h: Array) -> float:
+    local = R.T @ (p - c)
+    return float(np.linalg.norm(local - np.clip(local, -h, h)))
+
+
+def build_world(
+    scene: SceneConfig,
+    model: mujoco.MjModel | None = None,
+    *,
+    margin: float = DEFAULT_MARGIN,
+    excess: float = DEFAULT_EXCESS,
+    tool_excess: float = DEFAULT_TOOL_EXCESS,
+    fraction: float = DEFAULT_FRACTION,
+) -> tuple[World, WorldInfo]:
+    """The collision world of ``scene``; ``model`` (from ``build(scene, visual=False)``) is built if absent."""
+    if model is None:
+        from services.scenes.builder import build
+
+        model = build(scene, visual=False)
+    if not 0.0 < fraction <= 1.0:
+        raise InvalidInputError(f"fraction is {fraction}; allowed range is (0, 1]")
+    models = tuple(
+        robot_sphere_model(model, r.id, margin=margin, excess=excess, tool_excess=tool_excess) for r in scene.robots
+    )
+    R = len(models)
+    S = max(m.count for m in models)
+    G = max(len(m.group_link) for m in models)
+    P = max(1, max(len(m.self_pairs) for m in models))
+    chain = np.linalg.norm(LOCAL_FRAMES[:, :3, 3], axis=1)
+
+    sph = np.zeros((R, S, 4))
+    n_sph = np.zeros(R, dtype=np.int64)
+    grp_start = np.zeros((R, G + 1), dtype=np.int64)
+    grp_link = np.full((R, G), N_LINKS, dtype=np.int64)
+    grp_bound = np.zeros((R, G, 4))
+    grp_bound[:, :, 3] = -1.0
+    n_grp = np.zeros(R, dtype=np.int64)
+    link_grp = np.zeros((R, N_LINKS + 1), dtype=np.int64)
+    link_bound = np.zeros((R, N_LINKS, 4))
+    link_bound[:, :, 3] = -1.0
+    self_pairs = np.zeros((R, P, 2), dtype=np.int64)
+    n_self = np.zeros(R, dtype=np.int64)
+    lever = np.zeros((R, S, 6))
+    reach = np.zeros(R)
+    mount = np.zeros((R, 4, 4))
+    ee_flange = np.zeros((R, 4, 4))
+    shoulder = np.zeros((R, 3))
+    for r, (robot, m) in enumerate(zip(scene.robots, models, strict=True)):
+        n = m.count
+        sph[r, :n] = m.spheres
+        n_sph[r] = n
+        g = len(m.group_link)
+        n_grp[r] = g
+        grp_start[r, : g + 1] = m.group_start
+        grp_start[r, g + 1 :] = n
+        grp_link[r, :g] = m.group_link
+        for k in range(g):
+            grp_bound[r, k] = _bound(m.spheres[m.group_start[k] : m.group_start[k + 1]])
+        link_grp[r] = m.link_groups()
+        links = m.links
+        for link in range(N_LINKS):
+            link_bound[r, link] = _bound(m.spheres[links == link])
+        self_pairs[r, : len(m.self_pairs)] = m.self_pairs
+        n_self[r] = len(m.self_pairs)
+        dist_local = np.linalg.norm(m.spheres[:, :3], axis=1)
+        for s in range(n):
+            k = int(links[s])
+            for j in range(6):  # joint j turns link j + 1 and everything after it
+                if k >= j + 1:
+                    lever[r, s, j] = chain[j + 2 : k + 1].sum() + dist_local[s]
+        reach[r] = float((lever[r, :n, 0] + m.spheres[:, 3]).max())
+        mount[r] = mount_matrix(robot)
+        ee_flange[r] = ee_in_flange(robot.end_effector)
+        shoulder[r] = (mount[r] @ LOCAL_FRAMES[0] @ LOCAL_FRAMES[1])[:3, 3]
+
+    names: list[str] = []
+    centres: list[Array] = []
+    rots: list[Array] = []
+    halves: list[Array] = []
+    kinds: list[int] = []
+    on: list[bool] = []
+    t0: list[float] = []
+    if scene.floor:
+        names.append("floor")
+        centres.append(np.array([0.0, 0.0, -FLOOR_HALF[2]]))
+        rots.append(np.eye(3))
+        halves.append(np.array(FLOOR_HALF))
+        kinds.append(KIND_FLOOR)
+        on.append(True)
+        t0.append(-math.inf)
+    for ob in scene.obstacles:
+        T = pose_matrix(ob.pose)
+        names.append(f"obstacle/{ob.name}")
+        centres.append(T[:3, 3])
+        rots.append(T[:3, :3])
+        halves.append(np.array(ob.size) / 2.0)
+        kinds.append(KIND_OBSTACLE)
+        on.append(True)
+        t0.append(-math.inf)
+    object_start: dict[str, int] = {}
+    object_goal: dict[str, int] = {}
+    for obj in scene.objects:
+        for label, pose, index, active in (
+            ("start", obj.start, object_start, obj.held_by is None),
+            ("goal", obj.goal, object_goal, False),
+        ):
+            T = pose_matrix(pose)
+            index[obj.id] = len(names)
+            names.append(f"object/{obj.id}/{label}")
+            centres.append(T[:3, 3])
+            rots.append(T[:3, :3])
+            halves.append(np.array(obj.size) / 2.0)
+            kinds.append(KIND_OBJECT)
+            on.append(active)
+            t0.append(-math.inf if label == "start" else math.inf)
+    B = len(names)
+    box_c = np.array(centres).reshape(B, 3)
+    box_rot = np.array(rots).reshape(B, 3, 3)
+    box_h = np.array(halves).reshape(B, 3)
+    box_min_link = np.zeros((R, B), dtype=np.int64)
+    for r, robot in enumerate(scene.robots):
+        base = mount[r][:3, 3]
+        for b in range(B):
+            mounted = robot.mount is not None and names[b] == f"obstacle/{robot.mount}"
+            near = _point_box_distance(base, box_c[b], box_rot[b], box_h[b]) <= SUPPORT_DISTANCE
+            if mounted or (kinds[b] != KIND_OBJECT and near):
+                box_min_link[r, b] = 2
+
+    held_on = np.zeros(R, dtype=np.bool_)
+    held_pose = np.tile(np.eye(4), (R, 1, 1))
+    held_h = np.zeros((R, 3))
+    rindex = {r.id: i for i, r in enumerate(scene.robots)}
+    for obj in scene.objects:
+        if obj.held_by is not None and obj.grasp is not None:
+            r = rindex[obj.held_by]
+            held_on[r] = True
+            held_pose[r] = pose_matrix(obj.grasp)
+            held_h[r] = np.array(obj.size) / 2.0
+
+    world = World(
+        n_robots=R,
+        mount=mount,
+        ee_flange=ee_flange,
+        sph=sph,
+        n_sph=n_sph,
+        grp_start=grp_start,
+        grp_link=grp_link,
+        grp_bound=grp_bound,
+        n_grp=n_grp,
+        link_grp=link_grp,
+        link_bound=link_bound,
+        self_pairs=self_pairs,
+        n_self=n_self,
+        lever=lever,
+        chain=chain,
+        shoulder=shoulder,
+        reach=reach,
+        box_c=np.ascontiguousarray(box_c),
+        box_rot=np.ascontiguousarray(box_rot),
+        box_h=np.ascontiguousarray(box_h),
+        box_on=np.array(on, dtype=np.bool_),
+        box_t0=np.array(t0, dtype=np.float64),
+        box_t1=np.full(B, math.inf),
+        box_kind=np.array(kinds, dtype=np.int64),
+        box_min_link=box_min_link,
+        held_on=held_on,
+        held_pose=held_pose,
+        held_h=held_h,
+        fraction=float(fraction),
+        frames=_frames_scratch(mount),
+        wsph=np.zeros((R, S, 4)),
+        wgrp=np.zeros((R, G, 4)),
+        wlink=np.zeros((R, N_LINKS, 4)),
+        placed=np.full((R, G), -1, dtype=np.int64),
+        stamp=np.zeros(1, dtype=np.int64),
+        held_c=np.zeros((R, 3)),
+        held_rot=np.tile(np.eye(3), (R, 1, 1)),
+        held_hw=np.zeros((R, 3)),
+        held_now=np.zeros(R, dtype=np.bool_),
+        q_tmp=np.zeros((R, 6)),
+    )
+    info = WorldInfo(
+        robots=tuple(r.id for r in scene.robots),
+        boxes=tuple(names),
+        object_start=object_start,
+        object_goal=object_goal,
+        models=models,
+    )
+    return world, info
+
+
+def _frames_scratch(mount: Array) -> Array:
+    out = np.zeros((len(mount), N_LINKS + 1, 4, 4))
+    out[:, 0] = mount
+    return out
+
+
+def set_held(world: World, r: int, T_ee_box: Array | None, half: Array | None = None) -> None:
+    """Make robot ``r`` hold a box at pose ``T_ee_box`` (EE frame) with half extents ``half``, or nothing."""
+    if T_ee_box is None:
+        world.held_on[r] = False
+        return
+    if half is None:
+        raise InvalidInputError("a held box needs its half extents")
+    world.held_pose[r] = np.asarray(T_ee_box, dtype=np.float64)
+    world.held_h[r] = np.asarray(half, dtype=np.float64)
+    world.held_on[r] = True
+
+
+def set_box_interval(world: World, b: int, t0: float, t1: float = math.inf) -> None:
+    """Let static box ``b`` exist only for ``t0 <= t <= t1`` (and switch it on)."""
+    world.box_t0[b] = t0
+    world.box_t1[b] = t1
+    world.box_on[b] = True

@@ -1,0 +1,145 @@
+"""Compiled primitives against brute force; FK and sphere placement against the kinematics module."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numba import njit
+
+from services.collision import kernels as kn
+from services.collision.world import build_world
+from services.kinematics.transforms import quat_to_matrix
+from services.kinematics.ur5e import link_frames
+from tests.services.collision.scenes import arm_and_box
+
+
+def _rot(rng: np.random.Generator) -> np.ndarray:
+    return quat_to_matrix(rng.normal(size=4))
+
+
+def _box_distance(p: np.ndarray, c: np.ndarray, R: np.ndarray, h: np.ndarray) -> float:
+    local = R.T @ (p - c)
+    return float(np.linalg.norm(local - np.clip(local, -h, h)))
+
+
+def test_sphere_sphere_and_sphere_box() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(3000):
+        a = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(0.01, 0.5, 1)])
+        b = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(0.01, 0.5, 1)])
+        assert kn.sphere_sphere(a, b) == (np.linalg.norm(a[:3] - b[:3]) < a[3] + b[3])
+        c, R, h = rng.uniform(-0.5, 0.5, 3), _rot(rng), rng.uniform(0.01, 0.4, 3)
+        assert kn.sphere_box(a, c, R, h) == (_box_distance(a[:3], c, R, h) < a[3])
+
+
+def test_box_box_against_sampling() -> None:
+    """Overlap found by sampling points of A inside B implies SAT overlap; separated pairs are not."""
+    rng = np.random.default_rng(1)
+    agree = 0
+    for _ in range(400):
+        cA, RA, hA = rng.uniform(-0.3, 0.3, 3), _rot(rng), rng.uniform(0.02, 0.3, 3)
+        cB, RB, hB = rng.uniform(-0.3, 0.3, 3), _rot(rng), rng.uniform(0.02, 0.3, 3)
+        pts = cA + rng.uniform(-hA, hA, size=(4000, 3)) @ RA.T
+        local = (pts - cB) @ RB
+        sampled = bool(np.all(np.abs(local) <= hB, axis=1).any())
+        sat = kn.box_box(cA, RA, hA, cB, RB, hB)
+        if sampled:
+            assert sat
+        agree += sampled == sat
+        # pushed apart along a random direction beyond both bounding radii: never overlapping
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        far = cA + d * (np.linalg.norm(hA) + np.linalg.norm(hB) + 0.01)
+        assert not kn.box_box(cA, RA, hA, far, RB, hB)
+    assert agree > 350
+
+
+def test_box_box_face_contact_exact() -> None:
+    eye = np.eye(3)
+    h = np.array([0.1, 0.1, 0.1])
+    assert kn.box_box(np.zeros(3), eye, h, np.array([0.199, 0.0, 0.0]), eye, h)
+    assert not kn.box_box(np.zeros(3), eye, h, np.array([0.201, 0.0, 0.0]), eye, h)
+
+
+def test_fk_and_spheres_match_the_kinematics() -> None:
+    world, info = build_world(arm_and_box())
+    rng = np.random.default_rng(2)
+    model = info.models[0]
+    links = model.links
+    for _ in range(20):
+        q = rng.uniform(-3, 3, 6)
+        F = kn.world_frames(world, 0, q)
+        expect = world.mount[0] @ link_frames(q)
+        assert np.abs(F - expect).max() < 1e-12
+        S = kn.robot_spheres(world, 0, q)
+        local = model.spheres
+        placed = np.einsum("sij,sj->si", expect[links, :3, :3], local[:, :3]) + expect[links, :3, 3]
+        assert np.abs(S[:, :3] - placed).max() < 1e-12
+        assert np.array_equal(S[:, 3], local[:, 3])
+
+
+def test_group_and_link_bounds_contain_their_spheres() -> None:
+    world, info = build_world(arm_and_box("gripper"))
+    m = info.models[0]
+    for g in range(len(m.group_link)):
+        s = m.spheres[m.group_start[g] : m.group_start[g + 1]]
+        b = world.grp_bound[0, g]
+        assert np.all(np.linalg.norm(s[:, :3] - b[:3], axis=1) + s[:, 3] <= b[3] + 1e-12)
+    links = m.links
+    for link in range(8):
+        s = m.spheres[links == link]
+        if len(s):
+            b = world.link_bound[0, link]
+            assert np.all(np.linalg.norm(s[:, :3] - b[:3], axis=1) + s[:, 3] <= b[3] + 1e-12)
+
+
+def test_reach_bounds_every_sphere() -> None:
+    world, _ = build_world(arm_and_box("gripper"))
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        S = kn.robot_spheres(world, 0, rng.uniform(-3.2, 3.2, 6))
+        assert np.all(np.linalg.norm(S[:, :3] - world.shoulder[0], axis=1) + S[:, 3] <= world.reach[0] + 1e-12)
+
+
+def test_check_batch_agrees_with_single_checks() -> None:
+    world, _ = build_world(arm_and_box())
+    rng = np.random.default_rng(4)
+    qs = rng.uniform(-3.1, 3.1, size=(300, 1, 6))
+    batch = kn.check_batch(world, qs)
+    single = np.array([kn.robot_vs_static(world, 0, q[0]) for q in qs])
+    assert np.array_equal(batch, single)
+    assert 0.1 < batch.mean() < 0.95
+
+
+def test_checks_are_callable_from_numba() -> None:
+    world, _ = build_world(arm_and_box())
+    tl = kn.empty_timeline(world)
+
+    @njit
+    def count(world, qs, tl):  # type: ignore[no-untyped-def]
+        n = 0
+        for i in range(qs.shape[0]):
+            if kn.state_valid(world, 0, qs[i], 0.5, tl):
+                n += 1
+            if kn.motion_valid(world, 0, qs[i], 0.0, qs[(i + 1) % qs.shape[0]], 1.0, tl):
+                n += 1
+        return n
+
+    qs = np.random.default_rng(5).uniform(-3, 3, size=(20, 6))
+    assert 0 <= count(world, qs, tl) <= 40
+
+
+@pytest.mark.parametrize("end_effector", ["vacuum", "gripper"])
+def test_motion_substeps_keep_spheres_within_a_fraction_of_their_radius(end_effector: str) -> None:
+    world, _ = build_world(arm_and_box(end_effector))  # type: ignore[arg-type]
+    tl = kn.empty_timeline(world)
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        qa, qb = rng.uniform(-3, 3, 6), rng.uniform(-3, 3, 6)
+        n = kn.motion_substeps(world, 0, qa, 0.0, qb, 5.0, tl)
+        prev = kn.robot_spheres(world, 0, qa)
+        for i in range(1, n + 1):
+            cur = kn.robot_spheres(world, 0, qa + (qb - qa) * i / n)
+            moved = np.linalg.norm(cur[:, :3] - prev[:, :3], axis=1)
+            assert np.all(moved <= world.fraction * cur[:, 3] + 1e-12)
+            prev = cur
