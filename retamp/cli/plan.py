@@ -25,7 +25,7 @@ def plan(
     budget_s: Annotated[float, typer.Option("--budget-s", min=0.0, help="compute budget of the search (s)")] = 10.0,
     max_plans: Annotated[int, typer.Option("--max-plans", min=1, help="stop after this many successful plans")] = 10,
     seed: Annotated[int, typer.Option(min=0, help="seed of the search")] = 0,
-    planner: Annotated[str, typer.Option(help="motion planner name")] = "ompl-rrtconnect",
+    planner: Annotated[str, typer.Option(help="motion planner: strrt | ompl-rrtconnect")] = "strrt",
     out: Annotated[Path | None, typer.Option("--out", help="write plans and trajectories into this folder")] = None,
     data: DataOption = None,
 ) -> None:

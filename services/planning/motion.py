@@ -10,12 +10,17 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from services.planning.tracks import PlanState
 from services.planning.trajectory import NOT_HELD
 
 Array = NDArray[np.float64]
 
 
 class StateChecker(Protocol):
+    """Validity of one robot's state among the robots of the plan state it was last reset to."""
+
+    def reset(self, state: PlanState) -> None: ...
+
     def free(
         self,
         r: int,

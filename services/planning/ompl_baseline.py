@@ -21,6 +21,15 @@ from services.planning.motion import MotionQuery, densify
 
 Array = NDArray[np.float64]
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
+_seeded = False
+
+
+def seed_ompl(seed: int) -> None:
+    """Seed OMPL's random numbers; OMPL takes a seed only before its first sampler, so later calls do nothing."""
+    global _seeded
+    if not _seeded:
+        ou.RNG.setSeed(seed + 1)
+        _seeded = True
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,8 @@ def plan_scene(
     planner: str = DEFAULT_PLANNER,
 ) -> Iterator[Attempt]:
     """Yield every attempt as it is made (anytime); a given ``sequence`` is planned alone."""
-    task_planner = TaskPlanner(scene, get_planner(planner))
+    setup = get_planner(planner, scene, seed)
+    task_planner = TaskPlanner(scene, setup.motion, setup.checker)
     if sequence is not None:
         sequence.check_fits(scene)
         sequences: Iterator[PlanSummary] = iter([plan_one(task_planner, sequence)])

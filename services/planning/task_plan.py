@@ -12,7 +12,7 @@ the state after that common prefix (re-planning only from the first changed task
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +25,7 @@ from services.kinematics.frames import ee_world, ik_ee_world, pose_matrix
 from services.kinematics.transforms import rigid_inverse, rot_z
 from services.kinematics.ur5e import nearest
 from services.planning.mj_checker import MjChecker
-from services.planning.motion import MotionQuery, densify
+from services.planning.motion import MotionQuery, StateChecker, densify
 from services.planning.ompl_baseline import min_steps
 from services.planning.search import Outcome
 from services.planning.side_grasps import side_grasps
@@ -75,11 +75,17 @@ class PlannedSequence:
 class TaskPlanner:
     """Plans sequences of one scene with a given motion planner; implements the search's planner protocol."""
 
-    def __init__(self, scene: SceneConfig, motion: MotionPlanner, validate_plans: bool = True) -> None:
+    def __init__(
+        self,
+        scene: SceneConfig,
+        motion: MotionPlanner,
+        checker: StateChecker | None = None,
+        validate_plans: bool = True,
+    ) -> None:
         self.scene = scene
         self.motion = motion
         self.validate_plans = validate_plans
-        self.checker = MjChecker(scene)
+        self.checker = checker if checker is not None else MjChecker(scene)
         self.ids = [r.id for r in scene.robots]
         self.objects = [o.id for o in scene.objects]
         self.vmax = np.array([r.vmax for r in scene.robots])
@@ -87,7 +93,7 @@ class TaskPlanner:
         starts = np.array([r.start_q for r in scene.robots])
         held, grasps = initial_holdings(scene)
         self.initial = PlanState.initial(starts, held, grasps)
-        self.cache: dict[tuple[Task, ...], PlanState] = {(): self.initial}
+        self.cache: dict[tuple[tuple[Task, ...], frozenset[str]], PlanState] = {((), frozenset()): self.initial}
         self._candidates: dict[tuple[int, int, str, bytes], list[Candidate]] = {}
         self.last: PlannedSequence | None = None
 
@@ -135,13 +141,21 @@ class TaskPlanner:
     def plan_sequence(self, sequence: Sequence) -> PlannedSequence:
         sequence.check_fits(self.scene)
         tasks = tuple(sequence.tasks)
-        n = max(i for i in range(len(tasks) + 1) if tasks[:i] in self.cache)
-        state = self.cache[tasks[:n]]
+        keys = [self._prefix_key(tasks, i) for i in range(len(tasks) + 1)]
+        n = max(i for i in range(len(tasks) + 1) if keys[i] in self.cache)
+        state = self.cache[keys[n]]
         for i in range(n, len(tasks)):
             state = self._task(state, tasks[i], i)
-            self.cache[tasks[: i + 1]] = state
-        state = self._homes(state)
+            done = [self.ids.index(r) for r in tasks[i].robots if all(r not in t.robots for t in tasks[i + 1 :])]
+            state = self._homes(state, done)
+            self.cache[keys[i + 1]] = state
+        state = self._homes(state, range(len(self.ids)))
         return self._assemble(sequence, state)
+
+    def _prefix_key(self, tasks: tuple[Task, ...], i: int) -> tuple[tuple[Task, ...], frozenset[str]]:
+        """A planned prefix depends on its tasks and on which of their robots have gone home after them."""
+        later = {r for t in tasks[i:] for r in t.robots}
+        return tasks[:i], frozenset(r for t in tasks[:i] for r in t.robots if r not in later)
 
     def _task(self, state: PlanState, task: Task, index: int) -> PlanState:
         r, k = self.ids.index(task.robots[0]), self.objects.index(task.object)
@@ -367,8 +381,9 @@ class TaskPlanner:
         raise TaskPlanningError(reasons[0] if reasons else f"task {index}: cannot place {oid!r}")
 
     # -- homes -----------------------------------------------------------------------------------------
-    def _homes(self, state: PlanState) -> PlanState:
-        for r in sorted(range(len(self.ids)), key=lambda i: state.tracks[i].end):
+    def _homes(self, state: PlanState, robots: Iterable[int]) -> PlanState:
+        """Send ``robots`` home (those already there stay), the one that finished first first."""
+        for r in sorted(robots, key=lambda i: state.tracks[i].end):
             track = state.tracks[r]
             if np.array_equal(track.q_end, self.homes[r]):
                 continue

@@ -168,17 +168,22 @@ def _check_contacts(
     model: mujoco.MjModel, data: mujoco.MjData, idx: _Index, traj: Trajectory, t: int, report: ValidationReport,
     time: float,
 ) -> None:
-    for c in data.contact[: data.ncon]:
-        if c.dist >= -PENETRATION_TOL:
-            continue
-        g1, g2 = int(c.geom1), int(c.geom2)
+    n = data.ncon
+    if n == 0:
+        return
+    dist = data.contact.dist[:n]
+    deep = np.flatnonzero(dist < -PENETRATION_TOL)
+    geoms = data.contact.geom[:n]
+    for i in deep:
+        g1, g2 = int(geoms[i, 0]), int(geoms[i, 1])
+        depth = float(dist[i])
         if idx.geom_wall[g1] or idx.geom_wall[g2]:
             continue
         if _allowed(idx, traj, t, g1, g2) or _allowed(idx, traj, t, g2, g1):
             continue
         n1, n2 = model.geom(g1).name or f"geom {g1}", model.geom(g2).name or f"geom {g2}"
         b1, b2 = model.body(int(model.geom_bodyid[g1])).name, model.body(int(model.geom_bodyid[g2])).name
-        report.fail(f"step {time:.2f}: {b1}:{n1} penetrates {b2}:{n2} by {-c.dist * 1000:.1f} mm")
+        report.fail(f"step {time:.2f}: {b1}:{n1} penetrates {b2}:{n2} by {-depth * 1000:.1f} mm")
 
 
 def _allowed(idx: _Index, traj: Trajectory, t: int, a: int, b: int) -> bool:

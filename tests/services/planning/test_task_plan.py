@@ -89,3 +89,37 @@ def test_handover_between_two_arms_plans_and_validates() -> None:
     assert held[took, 0] == 0, "the first robot still holds the box when the second takes it"
     assert (held[took + 2 :, 0] == -1).all()
     assert not planner.plan(PICK).valid  # the goal is out of the first robot's reach
+
+
+def _crossing_scene():  # type: ignore[no-untyped-def]
+    """Two arms facing each other whose boxes swap sides: their straight paths cross."""
+    from schemas import ObjectConfig, RobotConfig
+    from services.kinematics.transforms import quat_from_yaw
+
+    base = one_arm_scene()
+    r1 = RobotConfig(id="r1", base=Pose(pos=(1.1, 0.0, 0.0), quat=tuple(quat_from_yaw(np.pi))))
+    b0 = ObjectConfig(id="b0", size=(0.06, 0.06, 0.06), start=Pose(pos=(0.45, 0.25, 0.03)),
+                      goal=Pose(pos=(0.65, -0.25, 0.03)))
+    b1 = ObjectConfig(id="b1", size=(0.06, 0.06, 0.06), start=Pose(pos=(0.65, 0.25, 0.03)),
+                      goal=Pose(pos=(0.45, -0.25, 0.03)))
+    return base.model_copy(update={"robots": [base.robots[0], r1], "objects": [b0, b1]})
+
+
+def test_two_arms_whose_paths_cross_are_separated_in_time_and_validate() -> None:
+    from services.planning.registry import get_planner
+
+    scene = _crossing_scene()
+    seq = Sequence(tasks=(Task(type="pick", robots=("r0",), object="b0"), Task(type="pick", robots=("r1",), object="b1")))
+    setup = get_planner("strrt", scene, seed=3)
+    planner = TaskPlanner(scene, setup.motion, setup.checker)
+    outcome = planner.plan(seq)
+    assert outcome.valid, outcome.reason
+    assert planner.last is not None
+    q = planner.last.trajectory.q
+    moving = np.abs(np.diff(q, axis=0)).max(axis=2) > 1e-9  # (T-1, R)
+    assert (~moving[:, 1]).any(), "the second arm never waits"
+    # same seed, same plan
+    again = get_planner("strrt", scene, seed=3)
+    twin = TaskPlanner(scene, again.motion, again.checker)
+    assert twin.plan(seq) == outcome
+    assert twin.last is not None and np.array_equal(twin.last.trajectory.q, q)

@@ -1,0 +1,68 @@
+"""ST-RRT* as a motion planner of the task planner: space-time queries on the compiled collision core."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numpy.typing import NDArray
+
+from services.collision.kernels import Timeline, motion_valid, state_valid
+from services.collision.world import World
+from services.kinematics.ur5e import JOINT_LIMITS
+from services.planning.fast_checker import FastChecker
+from services.planning.motion import MotionQuery, densify
+from services.planning.strrt import plan_strrt
+from services.planning.strrt_params import StrrtParams
+
+Array = NDArray[np.float64]
+
+DEFAULT_PARAMS = StrrtParams(grid_aligned=True, time_budget_s=1.0, range=20.0, max_nodes=50_000)
+"""Integer-time states, so the grid trajectory is exactly the path that was checked; edges of at most 20
+steps, so that no motion check spans a long stretch of the other robots' motion."""
+_LOWER = np.ascontiguousarray(JOINT_LIMITS[:, 0])
+_UPPER = np.ascontiguousarray(JOINT_LIMITS[:, 1])
+
+
+class StrrtMotionPlanner:
+    """Plans each query with ST-RRT*; query ``i`` of a planner seeded ``s`` uses seed ``s·10⁶ + i``."""
+
+    def __init__(self, params: StrrtParams = DEFAULT_PARAMS, seed: int = 0) -> None:
+        self.params = params
+        self.seed = seed
+        self._count = itertools.count()
+
+    def __call__(self, query: MotionQuery) -> Array | None:
+        checker = query.checker
+        if not isinstance(checker, FastChecker):
+            raise TypeError("the ST-RRT* planner needs the compiled collision checker (FastChecker)")
+        seed = self.seed * 1_000_000 + next(self._count)
+        with checker.configured(query.r, query.held, query.rel, query.ignore, query.allow_support) as world:
+            direct = _straight_at_full_speed(query, world, checker.timeline)
+            if direct is not None:
+                return direct
+            result = plan_strrt(
+                query.q_start, float(query.t_start), query.goals, query.vmax, _LOWER, _UPPER,
+                state_valid, motion_valid, world, query.r, checker.timeline, self.params, seed=seed,
+            )
+        if not result.solved:
+            return None
+        grid = np.asarray(result.grid(int(query.t_start)))
+        grid[0] = query.q_start
+        grid[-1] = query.goals[result.goal_index]
+        return grid
+
+
+def _straight_at_full_speed(query: MotionQuery, world: World, timeline: Timeline) -> Array | None:
+    """The straight joint-space move to the nearest goal at full speed, when it is free: no plan arrives sooner."""
+    q0, t0 = query.q_start, int(query.t_start)
+    order = np.argsort([float(np.max(np.abs(g - q0) / query.vmax)) for g in query.goals])
+    goal = query.goals[int(order[0])]
+    path = densify(np.array([q0, goal]), query.vmax)
+    if not state_valid(world, query.r, np.ascontiguousarray(q0), float(t0), timeline):
+        return None
+    for i in range(path.shape[0] - 1):
+        a, b = np.ascontiguousarray(path[i]), np.ascontiguousarray(path[i + 1])
+        if not motion_valid(world, query.r, a, float(t0 + i), b, float(t0 + i + 1), timeline):
+            return None
+    return path
