@@ -109,7 +109,9 @@ def test_two_arms_whose_paths_cross_are_separated_in_time_and_validate() -> None
     from services.planning.registry import get_planner
 
     scene = _crossing_scene()
-    seq = Sequence(tasks=(Task(type="pick", robots=("r0",), object="b0"), Task(type="pick", robots=("r1",), object="b1")))
+    seq = Sequence(
+        tasks=(Task(type="pick", robots=("r0",), object="b0"), Task(type="pick", robots=("r1",), object="b1"))
+    )
     setup = get_planner("strrt", scene, seed=3)
     planner = TaskPlanner(scene, setup.motion, setup.checker)
     outcome = planner.plan(seq)
