@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from services.collision.world import HELD_LINK, World
+from services.collision.world import HELD_LINK, KIND_FLOOR, World
 from services.kinematics.ur5e import JOINT_AXES, LOCAL_FRAMES
 
 Array = NDArray[np.float64]
@@ -63,27 +63,114 @@ class Timeline(NamedTuple):
 # ------------------------------------------------------------------------------------ leaf helpers
 
 
-@njit(cache=True)
-def _step(Fr: Array, r: int, i: int, Q: Array, qi: int) -> None:  # pragma: no cover - compiled
-    """``Fr[r, i + 1] = Fr[r, i] · LOCAL_FRAMES[i]``, turned by joint ``Q[qi, r, i - 1]`` (1 ≤ i ≤ 6)."""
-    for a in range(3):
-        m0 = Fr[r, i, a, 0]
-        m1 = Fr[r, i, a, 1]
-        m2 = Fr[r, i, a, 2]
+def _signed_permutations(frames: Array) -> tuple[IntArray, Array]:
+    """``(perm, sign)`` with ``R[:, c] = sign[c] · e_perm[c]`` for each frame's rotation ``R``.
+
+    Every Menagerie UR5e body rotation is a quarter turn about an axis, so ``M · R`` only moves and
+    flips columns of ``M``: no multiplications.
+    """
+    perm = np.zeros((len(frames), 3), dtype=np.int64)
+    sign = np.zeros((len(frames), 3))
+    for i, T in enumerate(frames):
         for c in range(3):
-            Fr[r, i + 1, a, c] = m0 * _L[i, 0, c] + m1 * _L[i, 1, c] + m2 * _L[i, 2, c]
-        Fr[r, i + 1, a, 3] = m0 * _L[i, 0, 3] + m1 * _L[i, 1, 3] + m2 * _L[i, 2, 3] + Fr[r, i, a, 3]
-    if 1 <= i <= 6:
-        k = _AX[i - 1]
-        ia = (k + 1) % 3
-        ib = (k + 2) % 3
-        cq = math.cos(Q[qi, r, i - 1])
-        sq = math.sin(Q[qi, r, i - 1])
-        for a in range(3):
-            ca = Fr[r, i + 1, a, ia]
-            cb = Fr[r, i + 1, a, ib]
-            Fr[r, i + 1, a, ia] = cq * ca + sq * cb
-            Fr[r, i + 1, a, ib] = -sq * ca + cq * cb
+            col = T[:3, c]
+            k = int(np.argmax(np.abs(col)))
+            if abs(abs(col[k]) - 1.0) > 1e-9 or np.abs(np.delete(col, k)).max() > 1e-9:
+                raise ValueError(f"frame {i} rotation is not a signed permutation")
+            perm[i, c] = k
+            sign[i, c] = np.sign(col[k])
+    return perm, sign
+
+
+_PERM, _SIGN = _signed_permutations(_L)
+
+
+_SIN = (
+    -1.66666666666666324348e-01,
+    8.33333333332248946124e-03,
+    -1.98412698298579493134e-04,
+    2.75573137070700676789e-06,
+    -2.50507602534068634195e-08,
+    1.58969099521155010221e-10,
+)
+_COS = (
+    4.16666666666666019037e-02,
+    -1.38888888888741095749e-03,
+    2.48015872894767294178e-05,
+    -2.75573143513906633035e-07,
+    2.08757232129817482790e-09,
+    -1.13596475577881948265e-11,
+)
+
+
+@njit(cache=True)
+def sincos(x: float) -> tuple[float, float]:  # pragma: no cover - compiled
+    """``(sin x, cos x)``: fdlibm's polynomial kernels after a Cody–Waite reduction to [-π/4, π/4].
+
+    Branch-free, about twice as fast as ``math.sin`` plus ``math.cos`` here (the FK needs six of
+    each); within a few 1e-16 of them for joint angles.
+    """
+    k = math.floor(x * 0.6366197723675814 + 0.5)
+    r = (x - k * 1.5707963267948966) - k * 6.123233995736766e-17
+    z = r * r
+    S = _SIN
+    C = _COS
+    sr = r + r * z * (S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])))))
+    cr = 1.0 - 0.5 * z + z * z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5])))))
+    q = int(k) & 3
+    swap = (q & 1) == 1
+    s = cr if swap else sr
+    c = sr if swap else cr
+    return (-s if q & 2 else s), (-c if (q + 1) & 2 else c)
+
+
+@njit(cache=True)
+def _fk(Fr: Array, r: int, Q: Array, qi: int) -> None:  # pragma: no cover - compiled
+    """All eight link frames of robot ``r`` at joints ``Q[qi, r]``: ``Fr[r, l + 1]`` from ``Fr[r, 0]`` (mount).
+
+    Frame ``l + 1 = l · LOCAL_FRAMES[l]``, then turned by joint ``l - 1`` about its axis (1 ≤ l ≤ 6).
+    The local rotations are signed axis permutations (:func:`_signed_permutations`); the running frame
+    stays in registers.
+    """
+    m00, m01, m02, m03 = Fr[r, 0, 0, 0], Fr[r, 0, 0, 1], Fr[r, 0, 0, 2], Fr[r, 0, 0, 3]
+    m10, m11, m12, m13 = Fr[r, 0, 1, 0], Fr[r, 0, 1, 1], Fr[r, 0, 1, 2], Fr[r, 0, 1, 3]
+    m20, m21, m22, m23 = Fr[r, 0, 2, 0], Fr[r, 0, 2, 1], Fr[r, 0, 2, 2], Fr[r, 0, 2, 3]
+    for i in range(8):
+        p0 = _L[i, 0, 3]
+        p1 = _L[i, 1, 3]
+        p2 = _L[i, 2, 3]
+        t0 = m00 * p0 + m01 * p1 + m02 * p2 + m03
+        t1 = m10 * p0 + m11 * p1 + m12 * p2 + m13
+        t2 = m20 * p0 + m21 * p1 + m22 * p2 + m23
+        row0 = (m00, m01, m02)
+        row1 = (m10, m11, m12)
+        row2 = (m20, m21, m22)
+        c0, c1, c2 = _PERM[i, 0], _PERM[i, 1], _PERM[i, 2]
+        s0, s1, s2 = _SIGN[i, 0], _SIGN[i, 1], _SIGN[i, 2]
+        n00, n01, n02 = s0 * row0[c0], s1 * row0[c1], s2 * row0[c2]
+        n10, n11, n12 = s0 * row1[c0], s1 * row1[c1], s2 * row1[c2]
+        n20, n21, n22 = s0 * row2[c0], s1 * row2[c1], s2 * row2[c2]
+        if 1 <= i <= 6:
+            sq, cq = sincos(Q[qi, r, i - 1])
+            if _AX[i - 1] == 1:  # about y: columns z and x turn
+                n02, n00 = cq * n02 + sq * n00, -sq * n02 + cq * n00
+                n12, n10 = cq * n12 + sq * n10, -sq * n12 + cq * n10
+                n22, n20 = cq * n22 + sq * n20, -sq * n22 + cq * n20
+            elif _AX[i - 1] == 2:  # about z: columns x and y turn
+                n00, n01 = cq * n00 + sq * n01, -sq * n00 + cq * n01
+                n10, n11 = cq * n10 + sq * n11, -sq * n10 + cq * n11
+                n20, n21 = cq * n20 + sq * n21, -sq * n20 + cq * n21
+            else:  # about x: columns y and z turn
+                n01, n02 = cq * n01 + sq * n02, -sq * n01 + cq * n02
+                n11, n12 = cq * n11 + sq * n12, -sq * n11 + cq * n12
+                n21, n22 = cq * n21 + sq * n22, -sq * n21 + cq * n22
+        m00, m01, m02, m03 = n00, n01, n02, t0
+        m10, m11, m12, m13 = n10, n11, n12, t1
+        m20, m21, m22, m23 = n20, n21, n22, t2
+        F = i + 1
+        Fr[r, F, 0, 0], Fr[r, F, 0, 1], Fr[r, F, 0, 2], Fr[r, F, 0, 3] = m00, m01, m02, m03
+        Fr[r, F, 1, 0], Fr[r, F, 1, 1], Fr[r, F, 1, 2], Fr[r, F, 1, 3] = m10, m11, m12, m13
+        Fr[r, F, 2, 0], Fr[r, F, 2, 1], Fr[r, F, 2, 2], Fr[r, F, 2, 3] = m20, m21, m22, m23
 
 
 @njit(cache=True)
@@ -268,6 +355,7 @@ def _run(
     bt0 = world.box_t0
     bt1 = world.box_t1
     minl = world.box_min_link
+    bk = world.box_kind
     ee = world.ee_flange
     placed = world.placed
     hc = world.held_c
@@ -279,21 +367,29 @@ def _run(
     R = world.n_robots
     nb = bc.shape[0]
     first = -1
+    act = np.empty((R, nb), dtype=np.int64)  # per robot: the boxes present at t within its reach
+    n_act = np.zeros(R, dtype=np.int64)
+    t_act = np.nan
     for i in range(Q.shape[0]):
         world.stamp[0] += 1
         st = world.stamp[0]
         t = T[i] if T.shape[0] > 1 else T[0]
+        if t != t_act:
+            _active_boxes(world, t, act, n_act)
+            t_act = t
         ip = i if present.shape[0] > 1 else 0
         ih = i if hon.shape[0] > 1 else 0
         hit = False
         # --- kinematics, link by link, each link against the static boxes; then the held box
-        for r in range(R):
+        for rr in range(R):
+            r = (rr + focus) % R if focus >= 0 else rr  # the focus robot first: the others are only placed
             hnow[r] = False
             if not present[ip, r]:
                 continue
             check = (what & STATIC) != 0 and (focus < 0 or focus == r)
-            for link in range(8):
-                _step(Fr, r, link, Q, i)
+            _fk(Fr, r, Q, i)
+            for li in range(8):
+                link = 7 - li  # the far end of the arm first: it hits things most often
                 if lbd[r, link, 3] <= 0.0:
                     wl[r, link, 3] = -1.0
                     continue
@@ -302,17 +398,26 @@ def _run(
                     _place(Fr, r, link + 1, gbd, g, wg)
                 if not check:
                     continue
-                for b in range(nb):
-                    if minl[r, b] > link or not bon[b] or t < bt0[b] or t > bt1[b]:
+                for k in range(n_act[r]):
+                    b = act[r, k]
+                    if minl[r, b] > link:
                         continue
-                    if not _sb(wl, r, link, bc, bR, bh, b):
+                    floor = bk[b] == KIND_FLOOR  # an axis-aligned slab under z = top, kilometres wide
+                    top = bc[b, 2] + bh[b, 2]
+                    if floor:
+                        if wl[r, link, 2] - wl[r, link, 3] >= top:
+                            continue
+                    elif not _sb(wl, r, link, bc, bR, bh, b):
                         continue
                     for g in range(lg[r, link], lg[r, link + 1]):
-                        if not _sb(wg, r, g, bc, bR, bh, b):
+                        if floor:
+                            if wg[r, g, 2] - wg[r, g, 3] >= top:
+                                continue
+                        elif not _sb(wg, r, g, bc, bR, bh, b):
                             continue
                         _ensure(Fr, sph, wsph, gs, gl, placed, r, g, st)
                         for s in range(gs[r, g], gs[r, g + 1]):
-                            if _sb(wsph, r, s, bc, bR, bh, b):
+                            if (wsph[r, s, 2] - wsph[r, s, 3] < top) if floor else _sb(wsph, r, s, bc, bR, bh, b):
                                 hit = True
                                 break
                         if hit:
@@ -431,6 +536,24 @@ def _run(
 
 
 @njit(cache=True)
+def _active_boxes(world: World, t: float, act: IntArray, n_act: IntArray) -> None:  # pragma: no cover
+    """Per robot, the static boxes present at ``t`` that its arm can reach (robot's own ignores out)."""
+    for r in range(world.n_robots):
+        n = 0
+        for b in range(world.box_c.shape[0]):
+            if not world.box_on[b] or t < world.box_t0[b] or t > world.box_t1[b]:
+                continue
+            if world.box_min_link[r, b] >= 8:
+                continue
+            rad = math.sqrt(world.box_h[b, 0] ** 2 + world.box_h[b, 1] ** 2 + world.box_h[b, 2] ** 2)
+            if _dist3(world.box_c, b, world.shoulder, r) >= rad + world.reach[r]:
+                continue
+            act[r, n] = b
+            n += 1
+        n_act[r] = n
+
+
+@njit(cache=True)
 def _dist3(A: Array, i: int, B: Array, j: int) -> float:  # pragma: no cover - compiled
     dx = A[i, 0] - B[j, 0]
     dy = A[i, 1] - B[j, 1]
@@ -475,8 +598,7 @@ def _own_held(world: World) -> tuple[BoolArray, Array, Array]:  # pragma: no cov
 def world_frames(world: World, r: int, q: Array) -> Array:  # pragma: no cover - compiled
     """``(8, 4, 4)`` world poses of robot ``r``'s link frames at joints ``q``."""
     Q = _one(world, r, q)
-    for i in range(8):
-        _step(world.frames, r, i, Q, 0)
+    _fk(world.frames, r, Q, 0)
     out = np.zeros((8, 4, 4))
     for i in range(8):
         for a in range(3):
@@ -490,8 +612,7 @@ def world_frames(world: World, r: int, q: Array) -> Array:  # pragma: no cover -
 def robot_spheres(world: World, r: int, q: Array) -> Array:  # pragma: no cover - compiled
     """``(S_r, 4)`` world spheres of robot ``r`` at joints ``q``."""
     Q = _one(world, r, q)
-    for i in range(8):
-        _step(world.frames, r, i, Q, 0)
+    _fk(world.frames, r, Q, 0)
     out = np.empty((world.n_sph[r], 4))
     for g in range(world.n_grp[r]):
         f = world.grp_link[r, g] + 1
@@ -506,8 +627,7 @@ def robot_spheres(world: World, r: int, q: Array) -> Array:  # pragma: no cover 
 def held_box_world(world: World, r: int, q: Array) -> Array:  # pragma: no cover - compiled
     """World 4×4 pose of the box robot ``r`` holds (``world.held_pose[r]``) at joints ``q``."""
     Q = _one(world, r, q)
-    for i in range(8):
-        _step(world.frames, r, i, Q, 0)
+    _fk(world.frames, r, Q, 0)
     _, hT, hh = _own_held(world)
     _held_box(world.frames, world.ee_flange, hT, hh, 0, r, world.held_c, world.held_rot, world.held_hw)
     out = np.eye(4)
