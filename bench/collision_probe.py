@@ -39,7 +39,7 @@ def run(states: int, repeats: int) -> dict[str, object]:
     for name, family, ee in (("conveyor-vacuum", "conveyor", "vacuum"), ("conveyor-gripper", "conveyor", "gripper")):
         scene = sample(family, 3, end_effector=ee)
         model = build(scene, visual=False)
-        world, info = build_world(scene, model)
+        world, _ = build_world(scene, model)
         row: dict[str, object] = {
             "robots": len(scene.robots),
             "spheres_per_robot": int(world.n_sph[0]),
