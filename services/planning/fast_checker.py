@@ -104,19 +104,20 @@ class FastChecker:
         allow_support: bool = False,
         rel: Array | None = None,
         static_only: bool = False,
+        alone: bool = False,
     ) -> bool:
         """Whether robot ``r`` at ``q`` is free at ``t``; the arguments mean what they mean for ``MjChecker``."""
         self.checks += 1
-        timeline = self._static_for(r, t) if static_only else self.timeline
+        timeline = self._static_for(r, t, alone) if static_only or alone else self.timeline
         with self.configured(r, held, rel, ignore, allow_support) as world:
             return bool(state_valid(world, r, np.ascontiguousarray(q, dtype=np.float64), float(t), timeline))
 
-    def _static_for(self, r: int, t: float) -> Timeline:
+    def _static_for(self, r: int, t: float, alone: bool) -> Timeline:
         """Robots idle from ``t`` on stay obstacles at their final state; robots still moving are left out."""
         assert self.state is not None
         tl = self._static
         for o, track in enumerate(self.state.tracks):
-            if o != r and track.end > t:
+            if o != r and (alone or track.end > t):
                 tl.n_steps[o] = 0
             elif o != r:
                 tl.n_steps[o] = 1

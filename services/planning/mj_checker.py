@@ -93,13 +93,15 @@ class MjChecker:
         allow_support: bool = False,
         rel: Array | None = None,
         static_only: bool = False,
+        alone: bool = False,
     ) -> bool:
         """Whether robot ``r`` at ``q`` (holding object ``held`` at pose ``rel`` in its EE) is free at ``t``.
 
         ``ignore``: an object the tool may touch (it is about to grasp it or has just released it);
         ``allow_support``: the held object may touch supports (it is being lifted or set down);
         ``static_only``: ignore the robots that still move after ``t`` and what they carry (for planning paths
-        before timing them); idle robots stay obstacles at their pose.
+        before timing them); idle robots stay obstacles at their pose;
+        ``alone``: ignore every other robot and what it carries (static obstacles and resting objects only).
         """
         assert self._objects is not None
         self.checks += 1
@@ -129,6 +131,8 @@ class MjChecker:
                 continue
             if not self._involves(r, held, g1, g2):
                 continue
+            if alone and self._other_robot_side(r, held_all, g1, g2):
+                continue
             if static_only and self._moving_robot_side(r, held_all, step, g1, g2):
                 continue
             if self._excused(r, held, ignore, allow_support, g1, g2) or self._excused(
@@ -137,6 +141,13 @@ class MjChecker:
                 continue
             return False
         return True
+
+    def _other_robot_side(self, r: int, held_all: NDArray[np.int64], g1: int, g2: int) -> bool:
+        carried = {int(k) for i, k in enumerate(held_all) if i != r and k >= 0}
+        return any(
+            (self.geom_robot[g] >= 0 and self.geom_robot[g] != r) or int(self.geom_object[g]) in carried
+            for g in (g1, g2)
+        )
 
     def _moving_robot_side(self, r: int, held_all: NDArray[np.int64], step: int, g1: int, g2: int) -> bool:
         """Whether a contact is with another robot that still moves after ``step`` (or what it carries)."""

@@ -31,6 +31,7 @@ class StateChecker(Protocol):
         allow_support: bool = False,
         rel: Array | None = None,
         static_only: bool = False,
+        alone: bool = False,
     ) -> bool: ...
 
 

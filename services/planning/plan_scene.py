@@ -9,10 +9,8 @@ from schemas import SceneConfig, Sequence
 from schemas.plan import PlanSummary
 from services.planning.registry import DEFAULT_PLANNER, get_planner
 from services.planning.search import plan_one, search
-from services.planning.sequences import Reach, SequenceSpace, pending_objects
+from services.planning.sequences import SequenceSpace
 from services.planning.task_plan import PlannedSequence, TaskPlanner
-from services.scenes.builder import build
-from services.scenes.feasibility import reachable_robots
 
 
 @dataclass(frozen=True)
@@ -21,17 +19,6 @@ class Attempt:
 
     summary: PlanSummary
     planned: PlannedSequence | None
-
-
-def reach_of(scene: SceneConfig) -> dict[str, Reach]:
-    """Which robots reach each pending object's start and goal (collision-free IK)."""
-    model = build(scene, visual=False)
-    out = {}
-    for oid in pending_objects(scene):
-        start = frozenset(reachable_robots(scene, oid, "start", model))
-        goal = frozenset(reachable_robots(scene, oid, "goal", model))
-        out[oid] = Reach(start=start, goal=goal)
-    return out
 
 
 def plan_scene(
@@ -50,7 +37,7 @@ def plan_scene(
         sequence.check_fits(scene)
         sequences: Iterator[PlanSummary] = iter([plan_one(task_planner, sequence)])
     else:
-        space = SequenceSpace(scene, reach_of(scene))
+        space = SequenceSpace(scene, task_planner.reach())
         sequences = search(space, task_planner, method=method, budget_s=budget_s, max_plans=max_plans, seed=seed)
     for summary in sequences:
         planned = task_planner.last if summary.status == "success" else None

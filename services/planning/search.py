@@ -30,12 +30,15 @@ class Outcome:
     valid: bool
     makespan: int | None
     reason: str | None = None
+    aborted: bool = False
 
 
 class SequencePlanner(Protocol):
     """Plans whole sequences; implementations reuse the plan of a common prefix where they can."""
 
-    def plan(self, sequence: Sequence) -> Outcome: ...
+    def plan(self, sequence: Sequence, deadline: float | None = None) -> Outcome:
+        """Plan ``sequence``; give up (``aborted``) once ``time.perf_counter()`` passes ``deadline``."""
+        ...
 
     def lower_bound(self, sequence: Sequence) -> float: ...
 
@@ -53,6 +56,9 @@ class _Clock:
 
     def left(self) -> bool:
         return self.elapsed() < self.budget_s
+
+    def deadline(self) -> float | None:
+        return None if self.budget_s == float("inf") else self.started + self.budget_s
 
 
 class _Evaluator:
@@ -75,8 +81,8 @@ class _Evaluator:
             outcome = Outcome(False, None, f"pruned: lower bound {bound:.1f} >= best makespan {self.best}")
             status = "aborted"
         else:
-            outcome = self.planner.plan(seq)
-            status = "success" if outcome.valid else "failed"
+            outcome = self.planner.plan(seq, self.clock.deadline())
+            status = "success" if outcome.valid else "aborted" if outcome.aborted else "failed"
         self.results[seq] = outcome
         if outcome.valid and outcome.makespan is not None:
             self.successes += 1

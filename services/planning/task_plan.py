@@ -12,6 +12,7 @@ the state after that common prefix (re-planning only from the first changed task
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -28,6 +29,7 @@ from services.planning.mj_checker import MjChecker
 from services.planning.motion import MotionQuery, StateChecker, densify
 from services.planning.ompl_baseline import min_steps
 from services.planning.search import Outcome
+from services.planning.sequences import Reach
 from services.planning.side_grasps import side_grasps
 from services.planning.tracks import PlanState, Track
 from services.planning.trajectory import NOT_HELD, Trajectory
@@ -39,12 +41,20 @@ Array = NDArray[np.float64]
 MotionPlanner = Callable[[MotionQuery], "Array | None"]
 
 APPROACH = 0.10
-"""Height (m) of the pre-grasp and pre-place poses above the grasp and place poses, along the EE axis."""
+"""Distance (m) a robot backs off along its tool axis after handing an object over."""
+APPROACHES = (0.10, 0.06, 0.03)
+"""Distances (m) of the pre-grasp and pre-place poses from the grasp and place poses along the EE axis,
+the largest collision-free one first."""
+SLIDE_OUT = 0.10
+SLIDE_LIFT = 0.015
+"""The sliding approach: this far (m) towards the robot, this far (m) up."""
+MAX_APPROACH_JOINT_MOVE = 0.8
+"""An approach configuration more than this (rad, any joint) from its grasp one is on another IK branch."""
 PLACE_CLEARANCE = 0.003
 """A box is set down this far (m) above its goal and released; it settles onto its support."""
 MAX_WAIT = 150
 """Longest wait (steps) before a straight move whose way is blocked."""
-MAX_CANDIDATES = 4
+MAX_CANDIDATES = 3
 """Grasp, handover or place configurations tried per task, nearest first."""
 SHOULDER_HEIGHT = 0.163
 """Height of the UR5e shoulder axis above its mount (m)."""
@@ -54,6 +64,10 @@ MEETING_RISE = 0.25
 
 class TaskPlanningError(RetampError):
     """A task of the sequence could not be planned; the message says which and why."""
+
+
+class BudgetSpentError(TaskPlanningError):
+    """The search's compute budget ran out while this sequence was being planned."""
 
 
 @dataclass(frozen=True)
@@ -85,7 +99,8 @@ class TaskPlanner:
         self.scene = scene
         self.motion = motion
         self.validate_plans = validate_plans
-        self.checker = checker if checker is not None else MjChecker(scene)
+        self.exact = MjChecker(scene)
+        self.checker = checker if checker is not None else self.exact
         self.ids = [r.id for r in scene.robots]
         self.objects = [o.id for o in scene.objects]
         self.vmax = np.array([r.vmax for r in scene.robots])
@@ -96,11 +111,16 @@ class TaskPlanner:
         self.cache: dict[tuple[tuple[Task, ...], frozenset[str]], PlanState] = {((), frozenset()): self.initial}
         self._candidates: dict[tuple[int, int, str, bytes], list[Candidate]] = {}
         self.last: PlannedSequence | None = None
+        self.deadline: float | None = None
 
     # -- the search's protocol -------------------------------------------------------------------------
-    def plan(self, sequence: Sequence) -> Outcome:
+    def plan(self, sequence: Sequence, deadline: float | None = None) -> Outcome:
+        self.deadline = deadline
         try:
             planned = self.plan_sequence(sequence)
+        except BudgetSpentError as exc:
+            self.last = None
+            return Outcome(False, None, str(exc), aborted=True)
         except TaskPlanningError as exc:
             self.last = None
             return Outcome(False, None, str(exc))
@@ -136,6 +156,18 @@ class TaskPlanner:
         for r in cur:
             total[r] += min_steps(cur[r], self.homes[r], self.vmax[r])
         return max(total.values())
+
+    def reach(self) -> dict[str, Reach]:
+        """Which robots have a collision-free grasp of each object at its start and at its goal (alone)."""
+        out = {}
+        for k, obj in enumerate(self.scene.objects):
+            holder = obj.held_by
+            start = {self.ids[r] for r in range(len(self.ids)) if self.candidates(r, k, "start")}
+            if holder is not None:
+                start = {holder}
+            goal = {self.ids[r] for r in range(len(self.ids)) if self.candidates(r, k, "goal")}
+            out[obj.id] = Reach(start=frozenset(start), goal=frozenset(goal))
+        return out
 
     # -- whole sequences -------------------------------------------------------------------------------
     def plan_sequence(self, sequence: Sequence) -> PlannedSequence:
@@ -203,9 +235,9 @@ class TaskPlanner:
         """Approach, descend, grasp and lift: the state with object k held by r, and its pose in r's EE."""
         rid, oid = self.ids[r], self.objects[k]
         track = state.tracks[r]
-        self.checker.reset(state)
+        self._reset(state)
         q0, t0 = track.q_end, track.end
-        approach = self.motion(self._query(r, q0, t0, cand.q_above[None]))
+        approach = self._motion(self._query(r, q0, t0, cand.q_above[None]))
         if approach is None:
             raise TaskPlanningError(f"task {index}: no path for {rid!r} to above {oid!r}")
         track = self._append(track, approach, NOT_HELD, "move", oid, index, "approach")
@@ -249,14 +281,14 @@ class TaskPlanner:
         T_obj: Array, index: int,
     ) -> tuple[PlanState, Array]:
         id1, id2, oid = self.ids[r1], self.ids[r2], self.objects[k]
-        self.checker.reset(state)
+        self._reset(state)
         tr1 = state.tracks[r1]
-        carry = self.motion(self._query(r1, tr1.q_end, tr1.end, q_h1[None], held=k, rel=rel1))
+        carry = self._motion(self._query(r1, tr1.q_end, tr1.end, q_h1[None], held=k, rel=rel1))
         if carry is None:
             raise TaskPlanningError(f"task {index}: no path for {id1!r} carrying {oid!r} to the handover pose")
         tr1 = self._append(tr1, carry, k, "move", oid, index, "carry to handover")
         state = state.with_track(r1, tr1)
-        self.checker.reset(state)
+        self._reset(state)
         tr2 = state.tracks[r2]
         if tr2.held[-1] != NOT_HELD:
             raise TaskPlanningError(f"task {index}: robot {id2!r} already holds an object")
@@ -275,7 +307,7 @@ class TaskPlanner:
         tr1 = self._append(tr1, hold, k, "wait", oid, index, "hold for handover")
         tr1 = self._append(tr1, np.array([q_h1, q_h1]), NOT_HELD, "release", oid, index, "release to partner")
         state = state.with_track(r2, tr2).with_track(r1, tr1).with_grasp(r2, k, rel2)
-        self.checker.reset(state)
+        self._reset(state)
         T_back = ee_world(self.scene.robots[r1], q_h1)
         T_back[:3, 3] -= T_back[:3, 2] * APPROACH
         q_back = nearest(ik_ee_world(self.scene.robots[r1], T_back), q_h1)
@@ -293,7 +325,7 @@ class TaskPlanner:
     def _arrive_by(self, r: int, track: Track, goal: Array, t_ready: int, k: int, index: int, label: str) -> Track:
         """Move r to ``goal`` and wait there until ``t_ready``; leave later if waiting there is not free."""
         rid, oid = self.ids[r], self.objects[k]
-        reach = self.motion(self._query(r, track.q_end, track.end, goal[None], ignore=k))
+        reach = self._motion(self._query(r, track.q_end, track.end, goal[None], ignore=k))
         if reach is None:
             raise TaskPlanningError(f"task {index}: no path for {rid!r} to the handover pose")
         arrived = self._append(track, reach, NOT_HELD, "move", oid, index, label)
@@ -303,7 +335,7 @@ class TaskPlanner:
         stay = self._dwell(r, track, t_ready - arrived.end, NOT_HELD)
         if stay is not None:
             later = self._append(track, stay, NOT_HELD, "wait", oid, index, "wait before handover")
-            reach = self.motion(self._query(r, later.q_end, later.end, goal[None], ignore=k))
+            reach = self._motion(self._query(r, later.q_end, later.end, goal[None], ignore=k))
             if reach is not None:
                 return self._append(later, reach, NOT_HELD, "move", oid, index, label)
         raise TaskPlanningError(f"task {index}: {rid!r} cannot wait for the handover of {oid!r}")
@@ -313,7 +345,7 @@ class TaskPlanner:
     ) -> Array | None:
         """Robot r standing still for ``steps`` steps from its track's end, checked; ``None`` if it is hit."""
         path = np.repeat(track.q_end[None], max(steps, 0) + 1, axis=0)
-        query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore)
+        query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore, exact=True)
         return path if query.path_free(path, track.end) else None
 
     def _meeting_candidates(self, r1: int, r2: int, k: int, rel1: Array) -> list[tuple[Array, Candidate, Array]]:
@@ -327,14 +359,14 @@ class TaskPlanner:
         towards2 = shoulders[1][:3] - mid
         towards2[2] = 0.0
         towards2 /= max(float(np.linalg.norm(towards2)), 1e-9)
-        self.checker.reset(self.initial)
+        self._reset(self.initial)
         out = []
         for quarter in range(4):
             T_obj = np.eye(4)
             T_obj[:3, :3] = rot_z(quarter * np.pi / 2) @ R0
             T_obj[:3, 3] = mid
             q1s = [q for q in ik_ee_world(robots[r1], T_obj @ rigid_inverse(rel1))
-                   if self.checker.free(r1, q, 0.0, k, NOT_HELD, False, rel1, static_only=True)]
+                   if self.exact.free(r1, q, 0.0, k, NOT_HELD, False, rel1, alone=True)]
             if not q1s:
                 continue
             for T_ee2 in side_grasps(obj.size, T_obj, towards2, robots[r2].end_effector):
@@ -348,7 +380,7 @@ class TaskPlanner:
     def _carry_and_place(self, state: PlanState, r: int, k: int, rel: Array, index: int) -> PlanState:
         """Carry the held object k to above its goal, set it down, release and retreat."""
         rid, oid = self.ids[r], self.objects[k]
-        self.checker.reset(state)
+        self._reset(state)
         track = state.tracks[r]
         places = self._place_candidates(r, k, rel)
         if not places:
@@ -356,7 +388,7 @@ class TaskPlanner:
         q0, t0 = track.q_end, track.end
         reasons = []
         for cand in sorted(places, key=lambda c: min_steps(q0, c.q_above, self.vmax[r]))[:MAX_CANDIDATES]:
-            carry = self.motion(self._query(r, q0, t0, cand.q_above[None], held=k, rel=rel))
+            carry = self._motion(self._query(r, q0, t0, cand.q_above[None], held=k, rel=rel))
             if carry is None:
                 reasons.append(f"task {index}: no path for {rid!r} carrying {oid!r} to above its goal")
                 continue
@@ -371,7 +403,7 @@ class TaskPlanner:
             tr = self._append(tr, np.array([cand.q_at, cand.q_at]), NOT_HELD, "release", oid, index, "release")
             placed = state.with_track(r, tr)
             placed = PlanState(placed.tracks, placed.events.with_place(k, t_release), placed.grasps)
-            self.checker.reset(placed)
+            self._reset(placed)
             up = self._straight(r, tr, [cand.q_at, cand.q_above], NOT_HELD, ignore=k)
             if up is None:
                 reasons.append(f"task {index}: {rid!r} cannot retreat from {oid!r}")
@@ -387,8 +419,8 @@ class TaskPlanner:
             track = state.tracks[r]
             if np.array_equal(track.q_end, self.homes[r]):
                 continue
-            self.checker.reset(state)
-            path = self.motion(self._query(r, track.q_end, track.end, self.homes[r][None]))
+            self._reset(state)
+            path = self._motion(self._query(r, track.q_end, track.end, self.homes[r][None]))
             if path is None:
                 raise TaskPlanningError(f"robot {self.ids[r]!r}: no path home")
             path[-1] = self.homes[r]
@@ -396,19 +428,38 @@ class TaskPlanner:
         return state
 
     # -- helpers ---------------------------------------------------------------------------------------
+    def _motion(self, query: MotionQuery) -> Array | None:
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            raise BudgetSpentError("aborted: the search budget ran out while planning this sequence")
+        return self.motion(query)
+
+    def _reset(self, state: PlanState) -> None:
+        """Point both checkers at ``state``: the planner's (free-space motions) and the exact one."""
+        for checker in self._checkers():
+            checker.reset(state)
+
+    def _checkers(self) -> list[StateChecker]:
+        """The exact checker, and the planner's when it is another: an approach pose must be free in both."""
+        return [self.exact] if self.exact is self.checker else [self.exact, self.checker]
+
     def _query(
         self, r: int, q0: Array, t0: int, goals: Array, held: int = NOT_HELD, rel: Array | None = None,
-        ignore: int = NOT_HELD, allow_support: bool = False,
+        ignore: int = NOT_HELD, allow_support: bool = False, exact: bool = False,
     ) -> MotionQuery:
-        return MotionQuery(self.checker, r, q0, t0, goals, self.vmax[r], held, ignore, rel, allow_support)
+        checker = self.exact if exact else self.checker
+        return MotionQuery(checker, r, q0, t0, goals, self.vmax[r], held, ignore, rel, allow_support)
 
     def _straight(
         self, r: int, track: Track, waypoints: list[Array], held: int, ignore: int = NOT_HELD,
         rel: Array | None = None, allow_support: bool = False,
     ) -> Array | None:
-        """A straight joint move from the track's end, after the shortest wait that makes it free."""
+        """A straight joint move from the track's end, after the shortest wait that makes it free.
+
+        Checked on MuJoCo's exact geometry: these moves end in contact (grasping, setting down), closer to
+        the supports than the conservative sphere model allows.
+        """
         path = densify(np.array(waypoints), self.vmax[r])
-        query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore, allow_support)
+        query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore, allow_support, exact=True)
         for wait in range(MAX_WAIT + 1):
             t = track.end + wait
             if wait and not query.free_motion(path[0], path[0], t - 1):
@@ -430,7 +481,7 @@ class TaskPlanner:
         if key not in self._candidates:
             obj = self.scene.objects[k]
             pose = obj.start if which == "start" else obj.goal
-            self.checker.reset(self.initial)
+            self._reset(self.initial)
             out = []
             for T in grasp_poses(obj.size, pose, self.scene.robots[r].end_effector):
                 out.extend(self._ik_pairs(r, T, held=NOT_HELD, ignore=k, rel=None))
@@ -440,7 +491,7 @@ class TaskPlanner:
     def _place_candidates(self, r: int, k: int, rel: Array) -> list[Candidate]:
         key = (r, k, "goal", rel.tobytes())
         if key not in self._candidates:
-            self.checker.reset(self.initial)
+            self._reset(self.initial)
             out = []
             for T_obj in self._goal_frames(k):
                 T = T_obj @ rigid_inverse(rel)
@@ -466,23 +517,35 @@ class TaskPlanner:
         turned[:3, :3] = T[:3, :3] @ rot_z(np.pi)
         return [T, turned]
 
+    def _approach_offsets(self, r: int, T_ee: Array) -> list[Array]:
+        """Where the approach pose may lie relative to a grasp or place pose, in order of preference: backed
+        off along the tool axis (:data:`APPROACHES`), else slid out towards the robot's base just above the
+        support (the way out of a shelf)."""
+        out = [-T_ee[:3, 2] * back for back in APPROACHES]
+        towards = np.asarray(self.scene.robots[r].base.pos) - T_ee[:3, 3]
+        towards[2] = 0.0
+        norm = float(np.linalg.norm(towards))
+        if norm > 1e-6:
+            out.append(towards / norm * SLIDE_OUT + np.array([0.0, 0.0, SLIDE_LIFT]))
+        return out
+
     def _ik_pairs(self, r: int, T_ee: Array, held: int, ignore: int, rel: Array | None) -> list[Candidate]:
+        """Collision-free IK solutions at ``T_ee``, each with the first collision-free approach configuration
+        of :meth:`_approach_offsets` on the same IK branch."""
         robot = self.scene.robots[r]
-        T_above = T_ee.copy()
-        T_above[:3, 3] -= T_ee[:3, 2] * APPROACH
         out: list[Candidate] = []
-        above_all = ik_ee_world(robot, T_above)
-        if above_all.shape[0] == 0:
-            return out
         for q_at in ik_ee_world(robot, T_ee):
-            q_above = nearest(above_all, q_at)
-            if q_above is None or float(np.max(np.abs(q_above - q_at))) > 0.8:
+            if not self.exact.free(r, q_at, 0.0, held, ignore, held != NOT_HELD, rel, alone=True):
                 continue
-            if not self.checker.free(r, q_at, 0.0, held, ignore, held != NOT_HELD, rel, static_only=True):
-                continue
-            if not self.checker.free(r, q_above, 0.0, held, NOT_HELD, False, rel, static_only=True):
-                continue
-            out.append(Candidate(q_above=q_above, q_at=q_at, T_ee=T_ee))
+            for offset in self._approach_offsets(r, T_ee):
+                T_above = T_ee.copy()
+                T_above[:3, 3] += offset
+                q_above = nearest(ik_ee_world(robot, T_above), q_at)
+                if q_above is None or float(np.max(np.abs(q_above - q_at))) > MAX_APPROACH_JOINT_MOVE:
+                    continue
+                if all(c.free(r, q_above, 0.0, held, NOT_HELD, False, rel, alone=True) for c in self._checkers()):
+                    out.append(Candidate(q_above=q_above, q_at=q_at, T_ee=T_ee))
+                    break
         return out
 
     def _assemble(self, sequence: Sequence, state: PlanState) -> PlannedSequence:

@@ -47,7 +47,7 @@ class ShelfConfig(FamilyConfig):
     board_thickness: float = 0.02
     bottom_level: float = 0.05
     """Height (m) of the bottom board's top face."""
-    level_spacing: float = 0.45
+    level_spacing: float = 0.55
     levels: tuple[int, int] = (2, 3)
     """Inclusive range of the number of level boards."""
     max_level_z: float = 0.6

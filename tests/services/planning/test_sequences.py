@@ -82,7 +82,7 @@ class _KnownPlanner:
         weights = [3 if t.type == "handover" else int(t.robots[0][1]) + 1 for t in seq.tasks]
         return 50 + sum((i + 1) * w for i, w in enumerate(weights))
 
-    def plan(self, sequence: Sequence) -> Outcome:
+    def plan(self, sequence: Sequence, deadline: float | None = None) -> Outcome:
         self.calls += 1
         if any(t.object == "b0" and t.robots == ("r1",) for t in sequence.tasks):
             return Outcome(False, None, "no path")
