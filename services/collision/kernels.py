@@ -124,7 +124,7 @@ def sincos(x: float) -> tuple[float, float]:  # pragma: no cover - compiled
     return (-s if q & 2 else s), (-c if (q + 1) & 2 else c)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fk(Fr: Array, r: int, Q: Array, qi: int) -> None:  # pragma: no cover - compiled
     """All eight link frames of robot ``r`` at joints ``Q[qi, r]``: ``Fr[r, l + 1]`` from ``Fr[r, 0]`` (mount).
 
@@ -311,6 +311,83 @@ def _box_vs_robot(
     return False
 
 
+@njit(cache=True)
+def _place_groups(
+    Fr: Array, gbd: Array, wg: Array, seg: Array, wseg: Array, gl: IntArray, n: int, r: int
+) -> None:  # pragma: no cover - compiled
+    """World bounding spheres and segments of robot ``r``'s ``n`` groups."""
+    for g in range(n):
+        f = gl[r, g] + 1
+        _place(Fr, r, f, gbd, g, wg)
+        for e in range(2):
+            x = seg[r, g, e, 0]
+            y = seg[r, g, e, 1]
+            z = seg[r, g, e, 2]
+            for a in range(3):
+                wseg[r, g, e, a] = Fr[r, f, a, 0] * x + Fr[r, f, a, 1] * y + Fr[r, f, a, 2] * z + Fr[r, f, a, 3]
+
+
+@njit(cache=True)
+def _pt_seg_d2(S: Array, r: int, i: int, W: Array, rb: int, g: int) -> float:  # pragma: no cover
+    """Squared distance from the centre of sphere ``S[r, i]`` to segment ``W[rb, g]``."""
+    px = S[r, i, 0] - W[rb, g, 0, 0]
+    py = S[r, i, 1] - W[rb, g, 0, 1]
+    pz = S[r, i, 2] - W[rb, g, 0, 2]
+    dx = W[rb, g, 1, 0] - W[rb, g, 0, 0]
+    dy = W[rb, g, 1, 1] - W[rb, g, 0, 1]
+    dz = W[rb, g, 1, 2] - W[rb, g, 0, 2]
+    dd = dx * dx + dy * dy + dz * dz
+    u = (px * dx + py * dy + pz * dz) / dd if dd > 1e-18 else 0.0
+    u = min(max(u, 0.0), 1.0)
+    ex = px - u * dx
+    ey = py - u * dy
+    ez = pz - u * dz
+    return ex * ex + ey * ey + ez * ez
+
+
+@njit(cache=True)
+def _seg_seg_d2(W: Array, ra: int, ga: int, rb: int, gb: int) -> float:  # pragma: no cover - compiled
+    """Squared distance between segments ``W[ra, ga]`` and ``W[rb, gb]`` (Ericson, RTCD 5.1.9)."""
+    d1x = W[ra, ga, 1, 0] - W[ra, ga, 0, 0]
+    d1y = W[ra, ga, 1, 1] - W[ra, ga, 0, 1]
+    d1z = W[ra, ga, 1, 2] - W[ra, ga, 0, 2]
+    d2x = W[rb, gb, 1, 0] - W[rb, gb, 0, 0]
+    d2y = W[rb, gb, 1, 1] - W[rb, gb, 0, 1]
+    d2z = W[rb, gb, 1, 2] - W[rb, gb, 0, 2]
+    rx = W[ra, ga, 0, 0] - W[rb, gb, 0, 0]
+    ry = W[ra, ga, 0, 1] - W[rb, gb, 0, 1]
+    rz = W[ra, ga, 0, 2] - W[rb, gb, 0, 2]
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    eps = 1e-18
+    if a <= eps and e <= eps:
+        return rx * rx + ry * ry + rz * rz
+    if a <= eps:
+        s = 0.0
+        t = min(max(f / e, 0.0), 1.0)
+    else:
+        c = d1x * rx + d1y * ry + d1z * rz
+        if e <= eps:
+            t = 0.0
+            s = min(max(-c / a, 0.0), 1.0)
+        else:
+            b = d1x * d2x + d1y * d2y + d1z * d2z
+            denom = a * e - b * b
+            s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > eps else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t = 0.0
+                s = min(max(-c / a, 0.0), 1.0)
+            elif t > 1.0:
+                t = 1.0
+                s = min(max((b - c) / a, 0.0), 1.0)
+    x = rx + d1x * s - d2x * t
+    y = ry + d1y * s - d2y * t
+    z = rz + d1z * s - d2z * t
+    return x * x + y * y + z * z
+
+
 # ------------------------------------------------------------------------------------------- core
 
 
@@ -341,6 +418,11 @@ def _run(
     wsph = world.wsph
     gbd = world.grp_bound
     wg = world.wgrp
+    seg = world.grp_seg
+    rho = world.grp_rho
+    wseg = world.wseg
+    sstamp = world.seg_stamp
+    ngrp = world.n_grp
     lbd = world.link_bound
     wl = world.wlink
     lg = world.link_grp
@@ -356,6 +438,7 @@ def _run(
     bt1 = world.box_t1
     minl = world.box_min_link
     bk = world.box_kind
+    bsph = world.box_sphere.reshape((1, world.box_c.shape[0], 4))
     ee = world.ee_flange
     placed = world.placed
     hc = world.held_c
@@ -394,10 +477,9 @@ def _run(
                     wl[r, link, 3] = -1.0
                     continue
                 _place(Fr, r, link + 1, lbd, link, wl)
-                for g in range(lg[r, link], lg[r, link + 1]):
-                    _place(Fr, r, link + 1, gbd, g, wg)
                 if not check:
                     continue
+                groups_done = False
                 for k in range(n_act[r]):
                     b = act[r, k]
                     if minl[r, b] > link:
@@ -407,8 +489,12 @@ def _run(
                     if floor:
                         if wl[r, link, 2] - wl[r, link, 3] >= top:
                             continue
-                    elif not _sb(wl, r, link, bc, bR, bh, b):
+                    elif not _ss(wl, r, link, bsph, 0, b) or not _sb(wl, r, link, bc, bR, bh, b):
                         continue
+                    if not groups_done:
+                        for g in range(lg[r, link], lg[r, link + 1]):
+                            _place(Fr, r, link + 1, gbd, g, wg)
+                        groups_done = True
                     for g in range(lg[r, link], lg[r, link + 1]):
                         if floor:
                             if wg[r, g, 2] - wg[r, g, 3] >= top:
@@ -445,15 +531,20 @@ def _run(
             for r in range(R):
                 if not present[ip, r] or (focus >= 0 and focus != r):
                     continue
+                if sstamp[r] != st:
+                    _place_groups(Fr, gbd, wg, seg, wseg, gl, ngrp[r], r)
+                    sstamp[r] = st
                 for p in range(nself[r]):
                     ga = spairs[r, p, 0]
                     gb = spairs[r, p, 1]
                     if not _ss(wg, r, ga, wg, r, gb):
                         continue
+                    if _seg_seg_d2(wseg, r, ga, r, gb) >= (rho[r, ga] + rho[r, gb]) ** 2:
+                        continue
                     _ensure(Fr, sph, wsph, gs, gl, placed, r, ga, st)
                     _ensure(Fr, sph, wsph, gs, gl, placed, r, gb, st)
                     for x in range(gs[r, ga], gs[r, ga + 1]):
-                        if not _ss(wsph, r, x, wg, r, gb):
+                        if _pt_seg_d2(wsph, r, x, wseg, r, gb) >= (wsph[r, x, 3] + rho[r, gb]) ** 2:
                             continue
                         for y in range(gs[r, gb], gs[r, gb + 1]):
                             if _ss(wsph, r, x, wsph, r, y):
@@ -485,6 +576,10 @@ def _run(
                         rb = max(rb, _dist3(hc, b, sh, b) + _norm3(hw, b))
                     if _dist3(sh, a, sh, b) >= ra + rb:
                         continue
+                    for x in (a, b):
+                        if sstamp[x] != st:
+                            _place_groups(Fr, gbd, wg, seg, wseg, gl, ngrp[x], x)
+                            sstamp[x] = st
                     for la in range(8):
                         if wl[a, la, 3] <= 0.0:
                             continue
@@ -497,10 +592,12 @@ def _run(
                                 for gb in range(lg[b, lb], lg[b, lb + 1]):
                                     if not _ss(wg, a, ga, wg, b, gb):
                                         continue
+                                    if _seg_seg_d2(wseg, a, ga, b, gb) >= (rho[a, ga] + rho[b, gb]) ** 2:
+                                        continue
                                     _ensure(Fr, sph, wsph, gs, gl, placed, a, ga, st)
                                     _ensure(Fr, sph, wsph, gs, gl, placed, b, gb, st)
                                     for x in range(gs[a, ga], gs[a, ga + 1]):
-                                        if not _ss(wsph, a, x, wg, b, gb):
+                                        if _pt_seg_d2(wsph, a, x, wseg, b, gb) >= (wsph[a, x, 3] + rho[b, gb]) ** 2:
                                             continue
                                         for y in range(gs[b, gb], gs[b, gb + 1]):
                                             if _ss(wsph, a, x, wsph, b, y):

@@ -71,6 +71,8 @@ class World(NamedTuple):
     grp_start: IntArray  # (R, G + 1) sphere ranges of the groups (padded with n_sph)
     grp_link: IntArray  # (R, G)
     grp_bound: Array  # (R, G, 4) local bounding sphere of each group
+    grp_seg: Array  # (R, G, 2, 3) local segment whose capsule of radius grp_rho holds the group
+    grp_rho: Array  # (R, G)
     n_grp: IntArray  # (R,)
     link_grp: IntArray  # (R, 9) group ranges of the links
     link_bound: Array  # (R, 8, 4) local bounding sphere of each link (radius < 0: no spheres)
@@ -83,6 +85,7 @@ class World(NamedTuple):
     box_c: Array  # (B, 3)
     box_rot: Array  # (B, 3, 3) columns: box axes in world
     box_h: Array  # (B, 3)
+    box_sphere: Array  # (B, 4) bounding sphere of each box
     box_on: BoolArray  # (B,)
     box_t0: Array  # (B,)
     box_t1: Array  # (B,)
@@ -96,6 +99,8 @@ class World(NamedTuple):
     frames: Array  # (R, 9, 4, 4): slot 0 the mount, slot l + 1 link l (world poses)
     wsph: Array  # (R, S, 4)
     wgrp: Array  # (R, G, 4)
+    wseg: Array  # (R, G, 2, 3) world segments of the groups
+    seg_stamp: IntArray  # (R,) stamp of the last placement of a robot's segments
     wlink: Array  # (R, 8, 4)
     placed: IntArray  # (R, G) stamp of the last placement of a group's spheres
     stamp: IntArray  # (1,)
@@ -125,6 +130,20 @@ def _bound(spheres: Array) -> Array:
     c = (lo + hi) / 2.0
     r = float((np.linalg.norm(spheres[:, :3] - c, axis=1) + spheres[:, 3]).max())
     return np.array([*c, r])
+
+
+def _capsule(spheres: Array) -> tuple[Array, float]:
+    """A segment (principal axis of the centres) and radius whose capsule contains every sphere."""
+    c, r = spheres[:, :3], spheres[:, 3]
+    mean = c.mean(axis=0)
+    if len(c) == 1 or np.ptp(c, axis=0).max() < 1e-12:
+        return np.stack([mean, mean]), float((np.linalg.norm(c - mean, axis=1) + r).max())
+    d = np.linalg.svd(c - mean, full_matrices=False)[2][0]
+    t = (c - mean) @ d
+    p0, p1 = mean + t.min() * d, mean + t.max() * d
+    u = np.clip((c - p0) @ (p1 - p0) / float((p1 - p0) @ (p1 - p0)), 0.0, 1.0)
+    dist = np.linalg.norm(c - (p0 + u[:, None] * (p1 - p0)), axis=1)
+    return np.stack([p0, p1]), float((dist + r).max() + 1e-12)
 
 
 def _point_box_distance(p: Array, c: Array, R: Array, h: Array) -> float:
@@ -163,6 +182,8 @@ def build_world(
     grp_link = np.full((R, G), N_LINKS, dtype=np.int64)
     grp_bound = np.zeros((R, G, 4))
     grp_bound[:, :, 3] = -1.0
+    grp_seg = np.zeros((R, G, 2, 3))
+    grp_rho = np.zeros((R, G))
     n_grp = np.zeros(R, dtype=np.int64)
     link_grp = np.zeros((R, N_LINKS + 1), dtype=np.int64)
     link_bound = np.zeros((R, N_LINKS, 4))
@@ -185,6 +206,7 @@ def build_world(
         grp_link[r, :g] = m.group_link
         for k in range(g):
             grp_bound[r, k] = _bound(m.spheres[m.group_start[k] : m.group_start[k + 1]])
+            grp_seg[r, k], grp_rho[r, k] = _capsule(m.spheres[m.group_start[k] : m.group_start[k + 1]])
         link_grp[r] = m.link_groups()
         links = m.links
         for link in range(N_LINKS):
@@ -275,6 +297,8 @@ def build_world(
         grp_start=grp_start,
         grp_link=grp_link,
         grp_bound=grp_bound,
+        grp_seg=grp_seg,
+        grp_rho=grp_rho,
         n_grp=n_grp,
         link_grp=link_grp,
         link_bound=link_bound,
@@ -287,6 +311,7 @@ def build_world(
         box_c=np.ascontiguousarray(box_c),
         box_rot=np.ascontiguousarray(box_rot),
         box_h=np.ascontiguousarray(box_h),
+        box_sphere=np.column_stack([box_c, np.linalg.norm(box_h, axis=1)]),
         box_on=np.array(on, dtype=np.bool_),
         box_t0=np.array(t0, dtype=np.float64),
         box_t1=np.full(B, math.inf),
@@ -299,6 +324,8 @@ def build_world(
         frames=_frames_scratch(mount),
         wsph=np.zeros((R, S, 4)),
         wgrp=np.zeros((R, G, 4)),
+        wseg=np.zeros((R, G, 2, 3)),
+        seg_stamp=np.full(R, -1, dtype=np.int64),
         wlink=np.zeros((R, N_LINKS, 4)),
         placed=np.full((R, G), -1, dtype=np.int64),
         stamp=np.zeros(1, dtype=np.int64),
