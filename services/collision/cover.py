@@ -52,6 +52,41 @@ def cylinder_spheres(radius: float, half_height: float, excess: float) -> Array:
     return out
 
 
+def prism_piece(radius: float, half_height: float, sides: int = 24) -> Piece:
+    """A prism around a cylinder (axis z): its ``sides``-gon circumscribes the circle."""
+    a = 2.0 * np.pi * np.arange(sides) / sides
+    rho = radius / math.cos(math.pi / sides)
+    ring = np.column_stack([rho * np.cos(a), rho * np.sin(a)])
+    verts = np.concatenate(
+        [np.column_stack([ring, np.full(sides, -half_height)]), np.column_stack([ring, np.full(sides, half_height)])]
+    )
+    k = np.arange(sides)
+    edges = np.concatenate(
+        [
+            np.column_stack([k, (k + 1) % sides]),
+            np.column_stack([k, (k + 1) % sides]) + sides,
+            np.column_stack([k, k + sides]),
+        ]
+    )
+    return verts, edges.astype(np.int64)
+
+
+def cylinder_cover(radius: float, half_height: float, excess: float, max_spheres: int = 16) -> Array:
+    """The tightest (least union volume) of several covers of a solid cylinder (axis z).
+
+    Spheres on the axis bulge past the flat ends by ``R - s/2``, which is large for short, fat
+    cylinders; covers of a circumscribed prism (grids on its mid-plane, balls per slab) do better there.
+    """
+    candidates = []
+    e = excess
+    while e < radius:
+        candidates.append(cylinder_spheres(radius, half_height, e))
+        e *= 2.0
+    candidates.append(pieces_spheres([prism_piece(radius, half_height)], excess, max_spheres=max_spheres))
+    fitting = [c for c in candidates if len(c) <= max_spheres] or [min(candidates, key=len)]
+    return min(fitting, key=union_volume)
+
+
 def box_spheres(half: Array, excess: float) -> Array:
     """Spheres covering a centred axis-aligned box with half extents ``half``."""
     h = np.asarray(half, dtype=np.float64)

@@ -39,10 +39,10 @@ IntArray = NDArray[np.int64]
 
 DEFAULT_MARGIN = 0.002
 """Safety margin (m) added to every sphere radius."""
-DEFAULT_EXCESS = 0.002
-"""How far (m) a covering sphere may stick out beyond the face of an arm geom it covers (before margin)."""
+DEFAULT_EXCESS = 0.001
+"""How far (m) a covering sphere may stick out beyond a capsule or cylinder it covers (before margin)."""
 DEFAULT_TOOL_EXCESS = 0.005
-"""The same for tool geoms (a looser fit keeps the boxy 2F-85 parts to a few spheres)."""
+"""The same for boxes and meshes (the 2F-85): a looser fit keeps their covers to a few spheres."""
 TOOL_LINK = 6
 N_LINKS = 8
 _KEEP_STEP = 0.003
@@ -171,7 +171,7 @@ def _geom_spheres(model: mujoco.MjModel, g: int, excess: float) -> Array:
     if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
         return cover.capsule_spheres(float(size[0]), float(size[1]), excess)
     if t == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        return cover.cylinder_spheres(float(size[0]), float(size[1]), excess)
+        return cover.cylinder_cover(float(size[0]), float(size[1]), excess)
     if t in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_ELLIPSOID):
         return cover.box_spheres(np.asarray(size, dtype=np.float64), excess)
     return cover.pieces_spheres([_geom_piece(model, g)], excess)
@@ -293,7 +293,7 @@ def robot_sphere_model(
     return out
 
 
-COVER_VERSION = 1
+COVER_VERSION = 3
 """Bump when the covering changes: it keys the disk cache."""
 _CACHE_DIR = Path(__file__).resolve().parent / "__pycache__"
 _memory: dict[str, SphereModel] = {}
@@ -386,7 +386,7 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
         link = link_of[b]
         T = T_link_inv[link] @ _pose(data.geom_xpos[g], data.geom_xmat[g])
         if int(model.geom_type[g]) in _ROUND or link != TOOL_LINK:
-            tol = tool_excess if link == TOOL_LINK and b != tool_body else excess
+            tol = excess if int(model.geom_type[g]) in _ROUND else tool_excess
             blocks.append((link, (b,), cover.transform_spheres(_geom_spheres(model, g, tol), T)))
         else:
             merged.setdefault(link, []).append((b, _moved(_geom_piece(model, g), T)))
