@@ -67,6 +67,7 @@ class MjChecker:
         self._grid: Array | None = None
         self._held: NDArray[np.int64] | None = None
         self._objects: ObjectTimeline | None = None
+        self._step = 0
 
     def reset(self, state: PlanState) -> None:
         """Plan against ``state``: the tracks of every robot and the object events so far."""
@@ -107,6 +108,7 @@ class MjChecker:
         self.checks += 1
         m, d = self.model, self.data
         q_all, held_all, step = self._others_at(t)
+        self._step = step
         q_all = q_all.copy()
         q_all[r] = q
         held_all = held_all.copy()
@@ -169,5 +171,11 @@ class MjChecker:
             return True
         if k == held and allow_support and self.geom_support[a]:
             return True
-        # another robot's object resting where it is does not involve robot r unless r touches it
-        return False
+        o = int(self.geom_robot[a])
+        return k == held and o >= 0 and o != r and bool(self.geom_tool[a]) and self._held_lately(o, k)
+
+    def _held_lately(self, o: int, k: int) -> bool:
+        """Whether robot ``o`` held object ``k`` within the last two steps: a handover partner letting go."""
+        assert self._held is not None
+        step = min(self._step, self._held.shape[0] - 1)
+        return bool((self._held[max(0, step - 2) : step + 1, o] == k).any())

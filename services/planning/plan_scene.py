@@ -37,7 +37,7 @@ def plan_scene(
         sequence.check_fits(scene)
         sequences: Iterator[PlanSummary] = iter([plan_one(task_planner, sequence)])
     else:
-        space = SequenceSpace(scene, task_planner.reach())
+        space = SequenceSpace(scene, task_planner.reach(), allow=task_planner.task_possible)
         sequences = search(space, task_planner, method=method, budget_s=budget_s, max_plans=max_plans, seed=seed)
     for summary in sequences:
         planned = task_planner.last if summary.status == "success" else None

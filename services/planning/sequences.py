@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,9 +64,18 @@ def task_options(scene: SceneConfig, reach: Mapping[str, Reach], object_id: str)
 
 
 class SequenceSpace:
-    """The valid sequences of a scene, with counting, enumeration, random draws and neighbours."""
+    """The valid sequences of a scene, with counting, enumeration, random draws and neighbours.
 
-    def __init__(self, scene: SceneConfig, reach: Mapping[str, Reach], handovers: bool = True) -> None:
+    ``allow`` filters task options further (e.g. handovers whose second robot cannot set the object down).
+    """
+
+    def __init__(
+        self,
+        scene: SceneConfig,
+        reach: Mapping[str, Reach],
+        handovers: bool = True,
+        allow: Callable[[Task], bool] | None = None,
+    ) -> None:
         self.scene = scene
         self.objects = pending_objects(scene)
         self.options: dict[str, list[Task]] = {}
@@ -74,6 +83,8 @@ class SequenceSpace:
             opts = task_options(scene, reach, oid)
             if not handovers:
                 opts = [t for t in opts if t.type == "pick"]
+            if allow is not None:
+                opts = [t for t in opts if allow(t)]
             if not opts:
                 raise InvalidInputError(
                     f"object {oid!r}: no robot or pair of robots reaches both its start and its goal"

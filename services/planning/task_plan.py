@@ -112,6 +112,8 @@ class TaskPlanner:
         self._candidates: dict[tuple[int, int, str, bytes], list[Candidate]] = {}
         self.last: PlannedSequence | None = None
         self.deadline: float | None = None
+        self._side_places: dict[tuple[int, int], bool] = {}
+        self._meetings: dict[tuple[int, int, int, bytes], list[tuple[Array, Candidate, Array]]] = {}
 
     # -- the search's protocol -------------------------------------------------------------------------
     def plan(self, sequence: Sequence, deadline: float | None = None) -> Outcome:
@@ -158,16 +160,45 @@ class TaskPlanner:
         return max(total.values())
 
     def reach(self) -> dict[str, Reach]:
-        """Which robots have a collision-free grasp of each object at its start and at its goal (alone)."""
+        """Which robots have a collision-free grasp of each object at its start and at its goal, with every
+        other robot standing at its home (where idle robots wait)."""
+        at_home = PlanState.initial(self.homes, [NOT_HELD] * len(self.ids))
+        self.exact.reset(at_home)
+
+        def clear(r: int, cands: list[Candidate]) -> bool:
+            return any(
+                self.exact.free(r, c.q_at, 0.0, NOT_HELD, k, False, None) and self.exact.free(r, c.q_above, 0.0)
+                for c in cands
+            )
+
         out = {}
         for k, obj in enumerate(self.scene.objects):
-            holder = obj.held_by
-            start = {self.ids[r] for r in range(len(self.ids)) if self.candidates(r, k, "start")}
-            if holder is not None:
-                start = {holder}
-            goal = {self.ids[r] for r in range(len(self.ids)) if self.candidates(r, k, "goal")}
+            start = {self.ids[r] for r in range(len(self.ids)) if clear(r, self.candidates(r, k, "start"))}
+            if obj.held_by is not None:
+                start = {obj.held_by}
+            goal = {self.ids[r] for r in range(len(self.ids)) if clear(r, self.candidates(r, k, "goal"))}
             out[obj.id] = Reach(start=frozenset(start), goal=frozenset(goal))
         return out
+
+    def task_possible(self, task: Task) -> bool:
+        """A cheap necessary condition: for a handover, the second robot can set the object down at its goal
+        holding it by a side face turned towards it."""
+        if task.type == "pick":
+            return True
+        r2, k = self.ids.index(task.robots[-1]), self.objects.index(task.object)
+        key = (r2, k)
+        if key not in self._side_places:
+            obj = self.scene.objects[k]
+            T_goal = self._goal_frames(k)[0]
+            towards = np.asarray(self.scene.robots[r2].base.pos) - T_goal[:3, 3]
+            towards[2] = 0.0
+            towards /= max(float(np.linalg.norm(towards)), 1e-9)
+            self._reset(self.initial)
+            self._side_places[key] = any(
+                self._ik_pairs(r2, T, held=NOT_HELD, ignore=k, rel=None)
+                for T in side_grasps(obj.size, T_goal, towards, self.scene.robots[r2].end_effector)
+            )
+        return self._side_places[key]
 
     # -- whole sequences -------------------------------------------------------------------------------
     def plan_sequence(self, sequence: Sequence) -> PlannedSequence:
@@ -192,7 +223,9 @@ class TaskPlanner:
     def _task(self, state: PlanState, task: Task, index: int) -> PlanState:
         r, k = self.ids.index(task.robots[0]), self.objects.index(task.object)
         if task.type == "pick":
-            return self._with_object(state, r, k, index, lambda st, rel: self._carry_and_place(st, r, k, rel, index))
+            return self._with_object(
+                state, r, k, index, lambda st, rel: self._carry_and_place(st, r, k, rel, index), placeable=True
+            )
         r2 = self.ids.index(task.robots[-1])
 
         def hand_over_and_place(st: PlanState, rel: Array) -> PlanState:
@@ -203,11 +236,13 @@ class TaskPlanner:
 
     # -- grasping --------------------------------------------------------------------------------------
     def _with_object(
-        self, state: PlanState, r: int, k: int, index: int, then: Callable[[PlanState, Array], PlanState]
+        self, state: PlanState, r: int, k: int, index: int, then: Callable[[PlanState, Array], PlanState],
+        placeable: bool = False,
     ) -> PlanState:
         """Robot r takes object k (or carries on with it), lifts it, and ``then`` finishes the task.
 
         Grasp configurations are tried nearest first; the first with which the whole task succeeds counts.
+        ``placeable``: only grasps with which r itself can set the object down at its goal.
         """
         rid, oid = self.ids[r], self.objects[k]
         track = state.tracks[r]
@@ -218,12 +253,20 @@ class TaskPlanner:
         grasps = self.candidates(r, k, "start")
         if not grasps:
             raise TaskPlanningError(f"task {index}: robot {rid!r} has no collision-free grasp of {oid!r}")
+        if placeable:
+            grasps = [c for c in grasps if self._place_candidates(r, k, self._grasp_rel(c, k))]
+            if not grasps:
+                raise TaskPlanningError(
+                    f"task {index}: robot {rid!r} has no grasp of {oid!r} with which it can also place it"
+                )
         reasons = []
         q0 = track.q_end
         for cand in sorted(grasps, key=lambda c: min_steps(q0, c.q_above, self.vmax[r]))[:MAX_CANDIDATES]:
             try:
                 after_grasp, rel = self._reach_and_grasp(state, r, k, cand, index)
                 return then(after_grasp, rel)
+            except BudgetSpentError:
+                raise
             except TaskPlanningError as exc:
                 reasons.append(str(exc))
         more = f" (and {len(reasons) - 1} more grasps)" if len(reasons) > 1 else ""
@@ -247,7 +290,7 @@ class TaskPlanner:
         track = self._append(track, descend, NOT_HELD, "move", oid, index, "descend")
         t_grasp = track.end + 1
         track = self._append(track, np.array([cand.q_at, cand.q_at]), k, "grasp", oid, index, "grasp")
-        rel = rigid_inverse(cand.T_ee) @ pose_matrix(self.scene.objects[k].start)
+        rel = self._grasp_rel(cand, k)
         lift = self._straight(r, track, [cand.q_at, cand.q_above], k, rel=rel, allow_support=True, ignore=k)
         if lift is None:
             raise TaskPlanningError(f"task {index}: {rid!r} cannot lift {oid!r}")
@@ -262,7 +305,10 @@ class TaskPlanner:
     ) -> tuple[PlanState, Array]:
         """R1 carries k to a meeting pose, R2 grasps it from the side, R1 releases and backs off."""
         oid = self.objects[k]
-        meets = self._meeting_candidates(r1, r2, k, rel1)
+        key = (r1, r2, k, rel1.tobytes())
+        if key not in self._meetings:
+            self._meetings[key] = self._meeting_candidates(r1, r2, k, rel1)
+        meets = self._meetings[key]
         if not meets:
             raise TaskPlanningError(
                 f"task {index}: no handover pose of {oid!r} reachable by both {self.ids[r1]!r} and {self.ids[r2]!r}"
@@ -271,6 +317,8 @@ class TaskPlanner:
         for q_h1, cand2, T_obj in meets[:MAX_CANDIDATES]:
             try:
                 return self._meet(state, r1, r2, k, rel1, q_h1, cand2, T_obj, index)
+            except BudgetSpentError:
+                raise
             except TaskPlanningError as exc:
                 reasons.append(str(exc))
         more = f" (and {len(reasons) - 1} more handover poses)" if len(reasons) > 1 else ""
@@ -428,6 +476,10 @@ class TaskPlanner:
         return state
 
     # -- helpers ---------------------------------------------------------------------------------------
+    def _grasp_rel(self, cand: Candidate, k: int) -> Array:
+        """The pose of object k in the EE frame when grasped at its start with ``cand``."""
+        return rigid_inverse(cand.T_ee) @ pose_matrix(self.scene.objects[k].start)
+
     def _motion(self, query: MotionQuery) -> Array | None:
         if self.deadline is not None and time.perf_counter() > self.deadline:
             raise BudgetSpentError("aborted: the search budget ran out while planning this sequence")

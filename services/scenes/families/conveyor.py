@@ -23,6 +23,7 @@ from services.scenes.families.placement import (
     footprint_radius,
     horizontal_distance,
     place_box,
+    reaching_bases,
     within_reach,
 )
 
@@ -84,13 +85,18 @@ class ConveyorFamily(SceneFamily):
             size = draw_size(rng, config)
             radius = footprint_radius(size)
 
-            def ok(xy: XY, _: Surface, radius: float = radius) -> bool:
-                return within_reach(xy, bases, *config.reach) and all(
+            def ok(xy: XY, _: Surface, radius: float = radius, near: list[XY] = bases) -> bool:
+                return within_reach(xy, near, *config.reach) and all(
                     horizontal_distance(xy, b) >= config.base_clearance + radius for b in bases
                 )
 
             start = place_box(rng, size, [on_strip], layout, ok, config.placement_tries, f"box {i} start")
-            goal = place_box(rng, size, outside, layout, ok, config.placement_tries, f"box {i} goal")
+            pickers = reaching_bases((start.pos[0], start.pos[1]), bases, *config.reach)
+
+            def ok_goal(xy: XY, s: Surface, pickers: list[XY] = pickers) -> bool:
+                return ok(xy, s, near=pickers)
+
+            goal = place_box(rng, size, outside, layout, ok_goal, config.placement_tries, f"box {i} goal")
             objects.append(ObjectConfig(id=f"b{i}", size=size, start=start, goal=goal))
         wx, wy = config.workspace_half
         workspace = Bounds(lo=(-wx, -wy, 0.0), hi=(wx, wy, 1.5))

@@ -121,6 +121,12 @@ def within_reach(xy: XY, bases: Sequence[XY], lo: float, hi: float) -> bool:
     return any(lo <= horizontal_distance(xy, b) <= hi for b in bases)
 
 
+def reaching_bases(xy: XY, bases: Sequence[XY], lo: float, hi: float) -> list[XY]:
+    """The bases that have ``xy`` within their reach window: a goal placed within reach of one of them can
+    be reached by a robot that also reaches the start (a pick needs no handover)."""
+    return [b for b in bases if within_reach(xy, [b], lo, hi)]
+
+
 def inside(bounds: Bounds, xy: XY, size: Size, yaw: float, margin: float) -> bool:
     """Whether the yawed footprint lies inside the workspace's horizontal extent, ``margin`` inside."""
     ex, ey = half_extents_along(size, yaw)

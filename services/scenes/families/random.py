@@ -19,6 +19,7 @@ from services.scenes.families.placement import (
     footprint_radius,
     horizontal_distance,
     place_box,
+    reaching_bases,
     within_reach,
 )
 
@@ -72,9 +73,14 @@ class RandomFamily(SceneFamily):
 
             start = place_box(rng, size, [floor], layout, ok, config.placement_tries, f"box {i} start")
             sxy = (start.pos[0], start.pos[1])
+            pickers = reaching_bases(sxy, bases, *config.reach)
 
-            def ok_goal(xy: XY, s: Surface, sxy: XY = sxy) -> bool:
-                return ok(xy, s) and horizontal_distance(xy, sxy) >= config.min_travel
+            def ok_goal(xy: XY, s: Surface, sxy: XY = sxy, pickers: list[XY] = pickers) -> bool:
+                return (
+                    ok(xy, s)
+                    and within_reach(xy, pickers, *config.reach)
+                    and horizontal_distance(xy, sxy) >= config.min_travel
+                )
 
             goal = place_box(rng, size, [floor], layout, ok_goal, config.placement_tries, f"box {i} goal")
             objects.append(ObjectConfig(id=f"b{i}", size=size, start=start, goal=goal))

@@ -27,6 +27,7 @@ from services.scenes.families.placement import (
     footprint_radius,
     horizontal_distance,
     place_box,
+    reaching_bases,
     within_reach,
 )
 
@@ -98,14 +99,21 @@ class ShelfFamily(SceneFamily):
             size = draw_size(rng, config)
             radius = footprint_radius(size)
 
-            def ok(xy: XY, surface: Surface, radius: float = radius) -> bool:
+            def ok(xy: XY, surface: Surface, radius: float = radius, near: list[XY] = bases) -> bool:
                 reach = config.high_reach if surface.top > config.high_z else config.reach
-                return within_reach(xy, bases, *reach) and all(
+                return within_reach(xy, near, *reach) and all(
                     horizontal_distance(xy, b) >= config.base_clearance + radius for b in bases
                 )
 
             start = place_box(rng, size, levels, layout, ok, config.placement_tries, f"box {i} start")
-            goal = place_box(rng, size, [goal_surface], layout, ok, config.placement_tries, f"box {i} goal")
+            start_top = start.pos[2] - size[2] / 2
+            start_reach = config.high_reach if start_top > config.high_z else config.reach
+            pickers = reaching_bases((start.pos[0], start.pos[1]), bases, *start_reach)
+
+            def ok_goal(xy: XY, s: Surface, pickers: list[XY] = pickers) -> bool:
+                return ok(xy, s, near=pickers)
+
+            goal = place_box(rng, size, [goal_surface], layout, ok_goal, config.placement_tries, f"box {i} goal")
             objects.append(ObjectConfig(id=f"b{i}", size=size, start=start, goal=goal))
         depth, width = config.shelf_size
         x_lo = min(config.goal_area[0], -config.arm_y)
