@@ -19,6 +19,7 @@ import numpy as np
 from retamp.errors import InvalidInputError
 from schemas import SceneConfig, Sequence, Task
 
+PICK_PREFERENCE = 0.85
 DONE_POSITION_TOL = 0.01
 """An object within this distance (m) and angle (rad) of its goal pose is already done."""
 DONE_ANGLE_TOL = 0.05
@@ -104,9 +105,15 @@ class SequenceSpace:
                 yield Sequence(tasks=tuple(choice))
 
     def random(self, rng: np.random.Generator) -> Sequence:
+        """A random order with a random option per task; a pick is drawn with probability
+        :data:`PICK_PREFERENCE` where there is one, since handovers are slower and succeed less often."""
         order = list(self.objects)
         rng.shuffle(order)
-        tasks = [self.options[o][int(rng.integers(len(self.options[o])))] for o in order]
+        tasks = []
+        for o in order:
+            picks = [t for t in self.options[o] if t.type == "pick"]
+            pool = picks if picks and rng.random() < PICK_PREFERENCE else self.options[o]
+            tasks.append(pool[int(rng.integers(len(pool)))])
         return Sequence(tasks=tuple(tasks))
 
     def neighbours(self, seq: Sequence) -> list[Sequence]:

@@ -261,7 +261,8 @@ class TaskPlanner:
                 )
         reasons = []
         q0 = track.q_end
-        for cand in sorted(grasps, key=lambda c: min_steps(q0, c.q_above, self.vmax[r]))[:MAX_CANDIDATES]:
+        self._reset(state)
+        for cand in self._ranked(r, grasps, q0, track.end, NOT_HELD, None):
             try:
                 after_grasp, rel = self._reach_and_grasp(state, r, k, cand, index)
                 return then(after_grasp, rel)
@@ -435,7 +436,7 @@ class TaskPlanner:
             raise TaskPlanningError(f"task {index}: robot {rid!r} has no collision-free place pose for {oid!r}")
         q0, t0 = track.q_end, track.end
         reasons = []
-        for cand in sorted(places, key=lambda c: min_steps(q0, c.q_above, self.vmax[r]))[:MAX_CANDIDATES]:
+        for cand in self._ranked(r, places, q0, t0, k, rel):
             carry = self._motion(self._query(r, q0, t0, cand.q_above[None], held=k, rel=rel))
             if carry is None:
                 reasons.append(f"task {index}: no path for {rid!r} carrying {oid!r} to above its goal")
@@ -476,6 +477,18 @@ class TaskPlanner:
         return state
 
     # -- helpers ---------------------------------------------------------------------------------------
+    def _ranked(
+        self, r: int, cands: list[Candidate], q0: Array, t0: int, held: int, rel: Array | None
+    ) -> list[Candidate]:
+        """The :data:`MAX_CANDIDATES` most promising candidates: those whose approach pose is not blocked by a
+        robot standing still first, then the nearest."""
+
+        def key(c: Candidate) -> tuple[bool, int]:
+            blocked = not self.exact.free(r, c.q_above, float(t0), held, NOT_HELD, False, rel, static_only=True)
+            return blocked, min_steps(q0, c.q_above, self.vmax[r])
+
+        return sorted(cands, key=key)[:MAX_CANDIDATES]
+
     def _grasp_rel(self, cand: Candidate, k: int) -> Array:
         """The pose of object k in the EE frame when grasped at its start with ``cand``."""
         return rigid_inverse(cand.T_ee) @ pose_matrix(self.scene.objects[k].start)
