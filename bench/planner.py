@@ -5,7 +5,8 @@ the same random states of a 4-arm conveyor scene, false negatives (MuJoCo penetr
 called free) and the false-alarm rate. Planning, per family (husky 2×2, conveyor 4×3, random 4×3,
 shelf 2×3), for ST-RRT* and the OMPL baseline: a greedy sequence search with a 10 s budget per scene;
 success = at least one plan that passed MuJoCo validation; medians of the compute time per planned
-sequence and per task. ``--quick`` uses fewer states and scenes (under a minute once compiled).
+sequence (motions, MuJoCo validation and failures included) and per task (the motions of one task that was
+planned, validation excluded). ``--quick`` uses fewer states and scenes (under a minute once compiled).
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ def planning(planner: str, scenes: int, budget_s: float, max_plans: int) -> dict
                 if s.status == "aborted":
                     continue
                 seq_times.append(s.compute_s)
-                task_times.append(s.compute_s / len(s.sequence.tasks))
+                task_times.extend(attempt.task_times)
                 if s.valid and s.makespan is not None:
                     if best is None:
                         first_valid_s.append(time.perf_counter() - t0)

@@ -19,6 +19,8 @@ class Attempt:
 
     summary: PlanSummary
     planned: PlannedSequence | None
+    task_times: tuple[float, ...] = ()
+    """Compute time of each task planned in this attempt (a reused prefix adds none)."""
 
 
 def plan_scene(
@@ -41,5 +43,6 @@ def plan_scene(
         sequences = search(space, task_planner, method=method, budget_s=budget_s, max_plans=max_plans, seed=seed)
     for summary in sequences:
         planned = task_planner.last if summary.status == "success" else None
-        yield Attempt(summary=summary, planned=planned)
+        yield Attempt(summary=summary, planned=planned, task_times=tuple(task_planner.task_times))
+        task_planner.task_times.clear()
 

@@ -112,6 +112,8 @@ class TaskPlanner:
         self._candidates: dict[tuple[int, int, str, bytes], list[Candidate]] = {}
         self.last: PlannedSequence | None = None
         self.deadline: float | None = None
+        self.task_times: list[float] = []
+        """Compute time of every task planned successfully (motions only, validation excluded)."""
         self._side_places: dict[tuple[int, int], bool] = {}
         self._meetings: dict[tuple[int, int, int, bytes], list[tuple[Array, Candidate, Array]]] = {}
 
@@ -208,7 +210,9 @@ class TaskPlanner:
         n = max(i for i in range(len(tasks) + 1) if keys[i] in self.cache)
         state = self.cache[keys[n]]
         for i in range(n, len(tasks)):
+            started = time.perf_counter()
             state = self._task(state, tasks[i], i)
+            self.task_times.append(time.perf_counter() - started)
             done = [self.ids.index(r) for r in tasks[i].robots if all(r not in t.robots for t in tasks[i + 1 :])]
             state = self._homes(state, done)
             self.cache[keys[i + 1]] = state

@@ -8,6 +8,7 @@ collisions are part of every plan. The drop workspace is the table top: a droppe
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,9 @@ from services.scenes.families.placement import (
 )
 
 CHASSIS = "husky_chassis"
+HUSKY_HOME = (-math.pi / 2, -2.0, 2.0, -math.pi / 2, -math.pi / 2, 0.0)
+"""The Menagerie home with the elbow raised: the tool hovers 0.32 m in front of the base instead of 0.49 m,
+so that an arm waiting at home leaves its neighbour's side of the table free (the arms share one base)."""
 TABLE = "table"
 
 
@@ -69,6 +73,7 @@ class HuskyFamily(SceneFamily):
                 id=f"r{i}",
                 end_effector=config.end_effector,
                 base=base_pose((config.mount_x, side * 0.5 * config.mount_spacing), plate, yaw),
+                home=HUSKY_HOME,
                 mount=CHASSIS,
             )
             for i, side in enumerate((1.0, -1.0))
