@@ -108,7 +108,6 @@ class World(NamedTuple):
     held_rot: Array  # (R, 3, 3) its world axes
     held_hw: Array  # (R, 3) its half extents
     held_now: BoolArray  # (R,) whether a held box is placed for the current check
-    q_tmp: Array  # (R, 6)
 
 
 class WorldInfo(NamedTuple):
@@ -333,7 +332,6 @@ def build_world(
         held_rot=np.tile(np.eye(3), (R, 1, 1)),
         held_hw=np.zeros((R, 3)),
         held_now=np.zeros(R, dtype=np.bool_),
-        q_tmp=np.zeros((R, 6)),
     )
     info = WorldInfo(
         robots=tuple(r.id for r in scene.robots),

@@ -111,22 +111,25 @@ def test_check_batch_agrees_with_single_checks() -> None:
     assert 0.1 < batch.mean() < 0.95
 
 
+@njit(cache=True)
+def _count_valid(world, qs, tl):  # type: ignore[no-untyped-def]
+    """Planner-style use from compiled code (module level, so numba caches it)."""
+    n = 0
+    for i in range(qs.shape[0]):
+        if kn.state_valid(world, 0, qs[i], 0.5, tl):
+            n += 1
+        if kn.motion_valid(world, 0, qs[i], 0.0, qs[(i + 1) % qs.shape[0]], 1.0, tl):
+            n += 1
+    return n
+
+
 def test_checks_are_callable_from_numba() -> None:
     world, _ = build_world(arm_and_box())
     tl = kn.empty_timeline(world)
-
-    @njit
-    def count(world, qs, tl):  # type: ignore[no-untyped-def]
-        n = 0
-        for i in range(qs.shape[0]):
-            if kn.state_valid(world, 0, qs[i], 0.5, tl):
-                n += 1
-            if kn.motion_valid(world, 0, qs[i], 0.0, qs[(i + 1) % qs.shape[0]], 1.0, tl):
-                n += 1
-        return n
-
     qs = np.random.default_rng(5).uniform(-3, 3, size=(20, 6))
-    assert 0 <= count(world, qs, tl) <= 40
+    expect = sum(kn.state_valid(world, 0, q, 0.5, tl) for q in qs)
+    expect += sum(kn.motion_valid(world, 0, q, 0.0, qs[(i + 1) % 20], 1.0, tl) for i, q in enumerate(qs))
+    assert _count_valid(world, qs, tl) == expect
 
 
 @pytest.mark.parametrize("end_effector", ["vacuum", "gripper"])
@@ -143,3 +146,44 @@ def test_motion_substeps_keep_spheres_within_a_fraction_of_their_radius(end_effe
             moved = np.linalg.norm(cur[:, :3] - prev[:, :3], axis=1)
             assert np.all(moved <= world.fraction * cur[:, 3] + 1e-12)
             prev = cur
+
+
+def _seg_d2_brute(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> float:
+    s = np.linspace(0, 1, 401)
+    a = p0 + s[:, None] * (p1 - p0)
+    b = q0 + s[:, None] * (q1 - q0)
+    return float((((a[:, None] - b[None]) ** 2).sum(axis=2)).min())
+
+
+def test_segment_distances_against_brute_force() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        W = rng.uniform(-1, 1, size=(1, 2, 2, 3))
+        if rng.uniform() < 0.2:
+            W[0, 1, 1] = W[0, 1, 0]  # a point
+        if rng.uniform() < 0.2:
+            W[0, 1] = W[0, 0] + rng.uniform(0, 1) * (W[0, 0, 1] - W[0, 0, 0])  # parallel
+        got = kn._seg_seg_d2(W, 0, 0, 0, 1)
+        want = _seg_d2_brute(W[0, 0, 0], W[0, 0, 1], W[0, 1, 0], W[0, 1, 1])
+        assert got <= want + 1e-12 and got >= want - 2e-4
+        S = rng.uniform(-1, 1, size=(1, 1, 4))
+        d2 = kn._pt_seg_d2(S, 0, 0, W, 0, 0)
+        assert abs(d2 - _seg_d2_brute(S[0, 0, :3], S[0, 0, :3], W[0, 0, 0], W[0, 0, 1])) < 2e-4
+
+
+def test_group_capsules_contain_their_spheres() -> None:
+    world, info = build_world(arm_and_box("gripper"))
+    m = info.models[0]
+    for g in range(len(m.group_link)):
+        s = m.spheres[m.group_start[g] : m.group_start[g + 1]]
+        p0, p1 = world.grp_seg[0, g]
+        d = p1 - p0
+        u = np.clip((s[:, :3] - p0) @ d / max(float(d @ d), 1e-18), 0, 1)
+        dist = np.linalg.norm(s[:, :3] - (p0 + u[:, None] * d), axis=1)
+        assert np.all(dist + s[:, 3] <= world.grp_rho[0, g] + 1e-12)
+
+
+def test_sincos() -> None:
+    for x in np.random.default_rng(8).uniform(-20, 20, 5000):
+        s, c = kn.sincos(float(x))
+        assert abs(s - np.sin(x)) < 1e-14 and abs(c - np.cos(x)) < 1e-14
