@@ -11,11 +11,10 @@ import statistics
 import sys
 import time
 
+from schemas import FAMILIES
 from services.scenes.builder import build
 from services.scenes.feasibility import check
 from services.scenes.sampling import sample
-
-from schemas import FAMILIES
 
 GOAL_S = 0.5
 
