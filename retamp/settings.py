@@ -16,6 +16,9 @@ class Settings(BaseSettings):
     data: Path = Field(default=Path("./data"), description="data root: Parquet files and the index")
     environment: str = Field(default="development", description="development | production")
     feasibility_tries: int = Field(default=200, ge=1, description="resampling tries per scene")
+    database_url: str | None = Field(
+        default=None, description="SQL index URL; default sqlite:///{data}/index.sqlite"
+    )
 
 
 def get_settings(**overrides: object) -> Settings:
