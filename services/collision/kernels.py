@@ -446,7 +446,6 @@ def _run(
     hw = world.held_hw
     hnow = world.held_now
     sh = world.shoulder
-    reach = world.reach
     R = world.n_robots
     nb = bc.shape[0]
     first = -1
@@ -568,8 +567,9 @@ def _run(
                 for b in range(a + 1, R):
                     if not present[ip, b] or (focus >= 0 and a != focus and b != focus):
                         continue
-                    ra = reach[a]
-                    rb = reach[b]
+                    # this state's arm bounds (around the shoulders), held boxes included
+                    ra = _arm_radius(wl, sh, a)
+                    rb = _arm_radius(wl, sh, b)
                     if hnow[a]:
                         ra = max(ra, _dist3(hc, a, sh, a) + _norm3(hw, a))
                     if hnow[b]:
@@ -630,6 +630,19 @@ def _run(
             if stop_first:
                 return first
     return first
+
+
+@njit(cache=True)
+def _arm_radius(wl: Array, sh: Array, r: int) -> float:  # pragma: no cover - compiled
+    """Radius around robot ``r``'s shoulder point holding its placed link bounds."""
+    out = 0.0
+    for link in range(8):
+        if wl[r, link, 3] > 0.0:
+            dx = wl[r, link, 0] - sh[r, 0]
+            dy = wl[r, link, 1] - sh[r, 1]
+            dz = wl[r, link, 2] - sh[r, 2]
+            out = max(out, math.sqrt(dx * dx + dy * dy + dz * dz) + wl[r, link, 3])
+    return out
 
 
 @njit(cache=True)
