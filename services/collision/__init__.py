@@ -25,7 +25,7 @@ from services.collision.kernels import (
     state_valid,
     with_trajectory,
 )
-from services.collision.world import World, WorldInfo, build_world, set_box_interval, set_held
+from services.collision.world import World, WorldInfo, build_world, set_box_interval, set_held, set_ignored
 
 __all__ = [
     "Timeline",
@@ -44,6 +44,7 @@ __all__ = [
     "robot_vs_static",
     "set_box_interval",
     "set_held",
+    "set_ignored",
     "state_valid",
     "with_trajectory",
 ]

@@ -361,6 +361,11 @@ def set_held(world: World, r: int, T_ee_box: Array | None, half: Array | None = 
     world.held_on[r] = True
 
 
+def set_ignored(world: World, r: int, b: int, ignored: bool = True) -> None:
+    """Let robot ``r`` ignore static box ``b`` (e.g. the object it is about to grasp), or test it again."""
+    world.box_min_link[r, b] = IGNORE if ignored else 0
+
+
 def set_box_interval(world: World, b: int, t0: float, t1: float = math.inf) -> None:
     """Let static box ``b`` exist only for ``t0 <= t <= t1`` (and switch it on)."""
     world.box_t0[b] = t0

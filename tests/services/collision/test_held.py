@@ -91,3 +91,20 @@ def test_held_box_against_another_robot() -> None:
 def test_held_box_validated_against_mujoco() -> None:
     report = validate(holding(facing_arms("vacuum"), robot="a"), 20_000, seed=3, near_home=0.5)
     assert report.false_negatives == 0, report
+
+
+def test_ignored_and_timed_boxes() -> None:
+    from services.collision.world import set_box_interval, set_ignored
+
+    scene = arm_and_box("vacuum")
+    world, info = build_world(scene)
+    b = info.boxes.index("obstacle/table")
+    q = down_at(scene, "r0", (0.5, 0.0, 0.3 - 0.02))  # the suction cup (EE point) 2 cm into the table
+    assert kn.robot_vs_static(world, 0, q)
+    set_ignored(world, 0, b)
+    assert not kn.robot_vs_static(world, 0, q)
+    set_ignored(world, 0, b, False)
+    set_box_interval(world, b, 5.0, 8.0)
+    assert not kn.robot_vs_static(world, 0, q, 2.0) and kn.robot_vs_static(world, 0, q, 6.0)
+    goal = info.object_goal["b0"]
+    assert not world.box_on[goal] and world.box_on[info.object_start["b0"]]
