@@ -43,6 +43,9 @@ BoolArray = NDArray[np.bool_]
 _L = np.ascontiguousarray(LOCAL_FRAMES)
 _AX = np.ascontiguousarray(JOINT_AXES)
 _EPS = 1e-9
+_FAST = {"contract", "reassoc", "nsz"}
+"""LLVM fast-math flags of the hot path: fused multiply-adds and reordering (errors ~1e-16 relative), no
+approximate functions and no NaN/inf assumptions."""
 STATIC, PAIRS = 1, 2
 """Bits of :func:`_run`'s ``what``: static boxes and self-collision; robot pairs."""
 
@@ -103,7 +106,7 @@ _COS = (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def sincos(x: float) -> tuple[float, float]:  # pragma: no cover - compiled
     """``(sin x, cos x)``: fdlibm's polynomial kernels after a Cody–Waite reduction to [-π/4, π/4].
 
@@ -124,7 +127,7 @@ def sincos(x: float) -> tuple[float, float]:  # pragma: no cover - compiled
     return (-s if q & 2 else s), (-c if (q + 1) & 2 else c)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=_FAST, inline="always")
 def _fk(Fr: Array, r: int, Q: Array, qi: int) -> None:  # pragma: no cover - compiled
     """All eight link frames of robot ``r`` at joints ``Q[qi, r]``: ``Fr[r, l + 1]`` from ``Fr[r, 0]`` (mount).
 
@@ -173,7 +176,7 @@ def _fk(Fr: Array, r: int, Q: Array, qi: int) -> None:  # pragma: no cover - com
         Fr[r, F, 2, 0], Fr[r, F, 2, 1], Fr[r, F, 2, 2], Fr[r, F, 2, 3] = m20, m21, m22, m23
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _place(Fr: Array, r: int, f: int, src: Array, i: int, dst: Array) -> None:  # pragma: no cover
     """``dst[r, i] = Fr[r, f] · src[r, i]`` for spheres ``(x, y, z, radius)``."""
     x = src[r, i, 0]
@@ -184,7 +187,7 @@ def _place(Fr: Array, r: int, f: int, src: Array, i: int, dst: Array) -> None:  
     dst[r, i, 3] = src[r, i, 3]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _ss(A: Array, ra: int, ia: int, B: Array, rb: int, ib: int) -> bool:  # pragma: no cover - compiled
     """Whether spheres ``A[ra, ia]`` and ``B[rb, ib]`` overlap."""
     dx = A[ra, ia, 0] - B[rb, ib, 0]
@@ -194,7 +197,7 @@ def _ss(A: Array, ra: int, ia: int, B: Array, rb: int, ib: int) -> bool:  # prag
     return dx * dx + dy * dy + dz * dz < rr * rr
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _sb(S: Array, r: int, i: int, bc: Array, bR: Array, bh: Array, b: int) -> bool:  # pragma: no cover
     """Whether sphere ``S[r, i]`` overlaps box ``b`` of (centres, axes as columns, half extents)."""
     dx = S[r, i, 0] - bc[b, 0]
@@ -311,7 +314,7 @@ def _box_vs_robot(
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _place_groups(
     Fr: Array, gbd: Array, wg: Array, seg: Array, wseg: Array, gl: IntArray, n: int, r: int
 ) -> None:  # pragma: no cover - compiled
@@ -327,7 +330,7 @@ def _place_groups(
                 wseg[r, g, e, a] = Fr[r, f, a, 0] * x + Fr[r, f, a, 1] * y + Fr[r, f, a, 2] * z + Fr[r, f, a, 3]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _pt_seg_d2(S: Array, r: int, i: int, W: Array, rb: int, g: int) -> float:  # pragma: no cover
     """Squared distance from the centre of sphere ``S[r, i]`` to segment ``W[rb, g]``."""
     px = S[r, i, 0] - W[rb, g, 0, 0]
@@ -345,7 +348,7 @@ def _pt_seg_d2(S: Array, r: int, i: int, W: Array, rb: int, g: int) -> float:  #
     return ex * ex + ey * ey + ez * ez
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _seg_seg_d2(W: Array, ra: int, ga: int, rb: int, gb: int) -> float:  # pragma: no cover - compiled
     """Squared distance between segments ``W[ra, ga]`` and ``W[rb, gb]`` (Ericson, RTCD 5.1.9)."""
     d1x = W[ra, ga, 1, 0] - W[ra, ga, 0, 0]
@@ -391,7 +394,7 @@ def _seg_seg_d2(W: Array, ra: int, ga: int, rb: int, gb: int) -> float:  # pragm
 # ------------------------------------------------------------------------------------------- core
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _run(
     world: World,
     Q: Array,
