@@ -4,12 +4,16 @@ Every check is exact on the approximate model: spheres (robots), oriented boxes 
 objects, held boxes). Conventions: functions named ``*_valid`` return True when *free*; every other
 check returns True when something *collides*. A time ``t`` is in trajectory steps.
 
-Broad phase, cheapest first: arm reach spheres (robot pairs), per-link then per-group bounding spheres,
-then the spheres themselves, moved to the world frame only when a group's bound is hit. A state exits at
-its first collision. FK runs link by link (so a link that hits the floor ends the check before the
-wrist is computed) with the Menagerie chain of :mod:`services.kinematics.ur5e` (its ``LOCAL_FRAMES``
-and ``JOINT_AXES``; ``link_frames_into`` computes all eight frames at once, which this early exit cannot
-use); a test pins the two together.
+Order of work per state, cheapest and likeliest first, exiting at the first collision: every robot's
+links (distal first) against the static boxes (the floor is one comparison), then self-collision,
+then robot pairs. Broad phase: per-state arm bounds (pairs), per-link and per-group bounding spheres,
+per-group capsules (segment-segment and point-segment distances), then the spheres themselves, which
+are moved to the world frame only when their group is hit.
+
+FK: the Menagerie chain of :mod:`services.kinematics.ur5e` (its ``LOCAL_FRAMES`` and ``JOINT_AXES``,
+not a copy of the numbers) in :func:`_fk`: all eight frames in registers, quarter-turn body rotations as
+column moves, and a branch-free polynomial :func:`sincos` (the kinematics module's ``link_frames_into``
+is the same chain at about twice the cost); a test pins the two together.
 
 Performance note: every check runs inside one loop nest (:func:`_run`) that reads the world's arrays
 element by element. In numba each array passed to a function that is not inlined, and each view,
@@ -465,7 +469,7 @@ def _run(
         ip = i if present.shape[0] > 1 else 0
         ih = i if hon.shape[0] > 1 else 0
         hit = False
-        # --- kinematics, link by link, each link against the static boxes; then the held box
+        # --- kinematics, each link (distal first) against the static boxes; then the held box
         for rr in range(R):
             r = (rr + focus) % R if focus >= 0 else rr  # the focus robot first: the others are only placed
             hnow[r] = False
