@@ -43,6 +43,7 @@ def collision(states: int) -> dict[str, Any]:
 
 
 def planning(planner: str, scenes: int, budget_s: float, max_plans: int) -> dict[str, Any]:
+    from retamp.errors import InvalidInputError
     from services.planning.plan_scene import plan_scene
     from services.scenes.sampling import sample
 
@@ -53,11 +54,16 @@ def planning(planner: str, scenes: int, budget_s: float, max_plans: int) -> dict
         first_valid_s: list[float] = []
         makespans: list[int] = []
         solved = 0
+        unplannable: list[str] = []
         for seed in range(scenes):
             scene = sample(family, 1000 + seed, robots=robots, objects=objects)
             best = None
-            t0 = time.perf_counter()
-            for attempt in plan_scene(scene, None, "greedy", budget_s, max_plans, seed, planner):
+            try:
+                attempts = list(plan_scene(scene, None, "greedy", budget_s, max_plans, seed, planner))
+            except InvalidInputError as exc:
+                unplannable.append(f"{family} seed {1000 + seed}: {exc}")
+                continue
+            for attempt in attempts:
                 s = attempt.summary
                 if s.status == "aborted":
                     continue
@@ -65,7 +71,7 @@ def planning(planner: str, scenes: int, budget_s: float, max_plans: int) -> dict
                 task_times.extend(attempt.task_times)
                 if s.valid and s.makespan is not None:
                     if best is None:
-                        first_valid_s.append(time.perf_counter() - t0)
+                        first_valid_s.append(s.cumulative_s)
                     best = s.makespan if best is None else min(best, s.makespan)
             if best is not None:
                 solved += 1
@@ -80,6 +86,7 @@ def planning(planner: str, scenes: int, budget_s: float, max_plans: int) -> dict
             "first_valid_plan_median_s": _median(first_valid_s),
             "best_makespan_median": _median([float(m) for m in makespans]),
             "sequences_planned": len(seq_times),
+            "unplannable": unplannable,
         }
     return out
 
