@@ -426,6 +426,7 @@ def _run(
     gbd = world.grp_bound
     wg = world.wgrp
     seg = world.grp_seg
+    chain = world.grp_chain
     rho = world.grp_rho
     wseg = world.wseg
     sstamp = world.seg_stamp
@@ -504,6 +505,16 @@ def _run(
                     for g in range(lg[r, link], lg[r, link + 1]):
                         if floor:
                             if wg[r, g, 2] - wg[r, g, 3] >= top:
+                                continue
+                            if chain[r, g]:
+                                # equal spheres on a line: the lowest is an end one; move only those two
+                                s0 = gs[r, g]
+                                s1 = gs[r, g + 1] - 1
+                                _place(Fr, r, link + 1, sph, s0, wsph)
+                                _place(Fr, r, link + 1, sph, s1, wsph)
+                                if wsph[r, s0, 2] - wsph[r, s0, 3] < top or wsph[r, s1, 2] - wsph[r, s1, 3] < top:
+                                    hit = True
+                                    break
                                 continue
                         elif not _sb(wg, r, g, bc, bR, bh, b):
                             continue

@@ -73,6 +73,7 @@ class World(NamedTuple):
     grp_bound: Array  # (R, G, 4) local bounding sphere of each group
     grp_seg: Array  # (R, G, 2, 3) local segment whose capsule of radius grp_rho holds the group
     grp_rho: Array  # (R, G)
+    grp_chain: BoolArray  # (R, G) equal spheres on a line, the first and the last at its ends
     n_grp: IntArray  # (R,)
     link_grp: IntArray  # (R, 9) group ranges of the links
     link_bound: Array  # (R, 8, 4) local bounding sphere of each link (radius < 0: no spheres)
@@ -145,6 +146,20 @@ def _capsule(spheres: Array) -> tuple[Array, float]:
     return np.stack([p0, p1]), float((dist + r).max() + 1e-12)
 
 
+def _is_chain(spheres: Array) -> bool:
+    """Equal spheres whose centres lie on the segment from the first centre to the last one."""
+    if len(spheres) < 2 or np.ptp(spheres[:, 3]) > 0.0:
+        return False
+    a, b = spheres[0, :3], spheres[-1, :3]
+    d = b - a
+    L2 = float(d @ d)
+    if L2 < 1e-18:
+        return False
+    u = (spheres[:, :3] - a) @ d / L2
+    off = np.linalg.norm(spheres[:, :3] - (a + u[:, None] * d), axis=1)
+    return bool(np.all(off < 1e-12) and np.all(u >= -1e-12) and np.all(u <= 1.0 + 1e-12))
+
+
 def _point_box_distance(p: Array, c: Array, R: Array, h: Array) -> float:
     local = R.T @ (p - c)
     return float(np.linalg.norm(local - np.clip(local, -h, h)))
@@ -183,6 +198,7 @@ def build_world(
     grp_bound[:, :, 3] = -1.0
     grp_seg = np.zeros((R, G, 2, 3))
     grp_rho = np.zeros((R, G))
+    grp_chain = np.zeros((R, G), dtype=np.bool_)
     n_grp = np.zeros(R, dtype=np.int64)
     link_grp = np.zeros((R, N_LINKS + 1), dtype=np.int64)
     link_bound = np.zeros((R, N_LINKS, 4))
@@ -206,6 +222,7 @@ def build_world(
         for k in range(g):
             grp_bound[r, k] = _bound(m.spheres[m.group_start[k] : m.group_start[k + 1]])
             grp_seg[r, k], grp_rho[r, k] = _capsule(m.spheres[m.group_start[k] : m.group_start[k + 1]])
+            grp_chain[r, k] = _is_chain(m.spheres[m.group_start[k] : m.group_start[k + 1]])
         link_grp[r] = m.link_groups()
         links = m.links
         for link in range(N_LINKS):
@@ -298,6 +315,7 @@ def build_world(
         grp_bound=grp_bound,
         grp_seg=grp_seg,
         grp_rho=grp_rho,
+        grp_chain=grp_chain,
         n_grp=n_grp,
         link_grp=link_grp,
         link_bound=link_bound,

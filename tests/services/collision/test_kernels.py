@@ -10,7 +10,7 @@ from services.collision import kernels as kn
 from services.collision.world import build_world
 from services.kinematics.transforms import quat_to_matrix
 from services.kinematics.ur5e import link_frames
-from tests.services.collision.scenes import arm_and_box
+from tests.services.collision.scenes import arm_and_box, four_arms
 
 
 def _rot(rng: np.random.Generator) -> np.ndarray:
@@ -187,3 +187,12 @@ def test_sincos() -> None:
     for x in np.random.default_rng(8).uniform(-20, 20, 5000):
         s, c = kn.sincos(float(x))
         assert abs(s - np.sin(x)) < 1e-14 and abs(c - np.cos(x)) < 1e-14
+
+
+def test_chain_shortcut_changes_nothing() -> None:
+    """The floor test on the end spheres of a chain group gives the same answers as on every sphere."""
+    world, _ = build_world(four_arms())
+    assert world.grp_chain.sum() > 20
+    qs = np.random.default_rng(9).uniform(-3.2, 3.2, size=(20000, 4, 6))
+    plain = world._replace(grp_chain=np.zeros_like(world.grp_chain))
+    assert np.array_equal(kn.check_batch(world, qs), kn.check_batch(plain, qs))
