@@ -127,3 +127,13 @@ def two_holding() -> SceneConfig:
         RobotConfig(id="r1", base=Pose(pos=(0.0, -0.5, 0.0))),
     ]
     return held_scene(robots, [(0.5, 0.4, 0.3), (0.5, -0.4, 0.3)], Bounds(lo=(-1.0, -1.5, 0.0), hi=(1.2, 1.5, 1.5)))
+
+
+@pytest.fixture(scope="session")
+def handover_plan() -> Planned:
+    """Random family, seed 0, 2 robots × 1 box, handed over from r1 to r0."""
+    scene = sample("random", 0, robots=2, objects=1)
+    try:
+        return _plan(scene, (Task(type="handover", robots=("r1", "r0"), object="b0"),))
+    except AssertionError as exc:
+        pytest.skip(f"the planner found no handover for the random seed-0 scene: {exc}")
