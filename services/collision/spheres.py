@@ -4,11 +4,19 @@ Each sphere lives in one of the eight frames of :data:`services.kinematics.ur5e.
 0 ``base`` … 6 ``wrist_3_link``; tool geoms are rigid with ``wrist_3_link`` and are put in link 6).
 The covering rules are in :mod:`services.collision.cover`; every radius then grows by ``margin``.
 
-The 2F-85 fingers move: their bodies are covered over the whole closing range. The closing is
-simulated once on a copy of the model (gravity and contacts off, the finger actuator ramped from open
-to closed, every step recorded), each finger body's collision geometry is collected in the wrist-3
-frame at every recorded step, and one oriented box around all of it (which contains the convex hull of
-every sampled position) is covered, grown by half the largest step a vertex made between two records.
+Groups: each capsule/cylinder/sphere geom is one group; a link's meshes and boxes are merged into one
+(the 2F-85 base and mount); each moving subtree of the tool is one group (the 2F-85 driver+coupler and
+spring link+follower+pad on each side).
+
+The 2F-85 fingers move: they are covered over the whole closing range. The closing is simulated once
+on a copy of the model (gravity and contacts off, the finger actuator ramped from open to closed, every
+step recorded); each finger geom's convex hull is taken in the wrist-3 frame at samples ≤ 3 mm apart,
+the range is split into sub-ranges, and each sub-range's hull positions are covered together
+(:func:`~services.collision.cover.pieces_spheres`), grown by half the longest path a vertex runs
+between two samples (a rigid motion moves no interior point farther than its farthest vertex).
+
+Covers are cached in memory and on disk (``__pycache__/spheres-*.npz``, keyed by the robot's geometry,
+the tolerances and :data:`COVER_VERSION`).
 
 Self-collision pairs mirror MuJoCo's own filter (``mj_collision``): no pair within one body or one
 weld group, none between a weld group and its parent's (unless ``filterparent`` is disabled), none

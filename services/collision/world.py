@@ -18,7 +18,10 @@ A :class:`World` holds, for ``R`` robots (padded to the largest sphere/group cou
 - scratch buffers for the kernels (a world is not to be shared between threads).
 
 The arrays may be edited in place between checks (e.g. ``box_on``, ``held_*``) by code that knows what
-it changes; the helpers :func:`set_held` and :func:`set_box_interval` do the common edits.
+it changes; the helpers :func:`set_held`, :func:`set_ignored` and :func:`set_box_interval` do the
+common edits (a planner holding an object: ``set_held`` for the holder, the object's start box off or
+time-limited with ``set_box_interval``, its goal box on from the place time; ``set_ignored`` for the
+object a robot is about to grasp).
 """
 
 from __future__ import annotations
