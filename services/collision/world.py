@@ -59,7 +59,7 @@ DEFAULT_FRACTION = 0.5
 """:func:`~services.collision.kernels.motion_valid` checks states so close that no sphere moves more
 than this fraction of its radius between two of them."""
 SUPPORT_DISTANCE = 0.01
-"""A box within this distance (m) of a robot's base origin supports the robot."""
+"""A box whose top is within this distance (m) of a robot's base origin, under it, supports the robot."""
 KIND_FLOOR, KIND_OBSTACLE, KIND_OBJECT = 0, 1, 2
 
 
@@ -293,7 +293,9 @@ def build_world(
         for b in range(B):
             mounted = robot.mount is not None and names[b] == f"obstacle/{robot.mount}"
             near = _point_box_distance(base, box_c[b], box_rot[b], box_h[b]) <= SUPPORT_DISTANCE
-            if mounted or (kinds[b] != KIND_OBJECT and near):
+            top = box_c[b, 2] + float(np.abs(box_rot[b][2]) @ box_h[b])
+            under = abs(base[2] - top) <= SUPPORT_DISTANCE  # the base stands on it, not beside it
+            if mounted or (kinds[b] != KIND_OBJECT and near and under):
                 box_min_link[r, b] = 2
 
     held_on = np.zeros(R, dtype=np.bool_)

@@ -108,3 +108,10 @@ def test_ignored_and_timed_boxes() -> None:
     assert not kn.robot_vs_static(world, 0, q, 2.0) and kn.robot_vs_static(world, 0, q, 6.0)
     goal = info.object_goal["b0"]
     assert not world.box_on[goal] and world.box_on[info.object_start["b0"]]
+
+
+def test_support_boxes_are_ignored_only_by_the_base_links() -> None:
+    world, info = build_world(facing_arms("vacuum"))
+    floor, ped = info.boxes.index("floor"), info.boxes.index("obstacle/ped")
+    assert world.box_min_link[0, floor] == 2 and world.box_min_link[0, ped] == 0  # a on the floor
+    assert world.box_min_link[1, ped] == 2 and world.box_min_link[1, floor] == 0  # b mounted on the pedestal
