@@ -81,7 +81,9 @@ class DatasetStore:
     def __enter__(self) -> DatasetStore:
         return self.open()
 
-    def __exit__(self, *exc: type[BaseException] | BaseException | TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.close()
 
     @property
@@ -193,8 +195,9 @@ class DatasetStore:
     def read_trajectory(self, plan_id: str) -> Trajectory:
         """The plan's trajectory, checked against the digest in the index."""
         plan = self.get_plan(plan_id)
-        assert plan.row_group is not None or plan.file is None
-        traj = self._open_file(plan).trajectory(plan_id, plan.row_group or 0)
+        tf = self._open_file(plan)
+        assert plan.row_group is not None  # set together with file
+        traj = tf.trajectory(plan_id, plan.row_group)
         if trajectory_sha256(traj) != plan.sha256:
             raise CorruptDataError(f"plan {plan_id}: the trajectory in {plan.file} does not match its sha256")
         return traj

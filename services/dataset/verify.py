@@ -23,10 +23,10 @@ SWEEP_AFTER_S = 60.0
 
 
 def sweep_tmp(root: Path, older_than_s: float = SWEEP_AFTER_S) -> list[str]:
-    """Remove ``*.tmp`` files under the trajectory folder older than ``older_than_s``; their paths."""
+    """Remove ``*.tmp`` files under the data root older than ``older_than_s``; their paths."""
     now = time.time()
     swept: list[str] = []
-    for p in sorted((root / TRAJECTORY_DIR).rglob(f"*{TMP_SUFFIX}")):
+    for p in sorted(root.rglob(f"*{TMP_SUFFIX}")):
         try:
             if p.is_file() and now - p.stat().st_mtime >= older_than_s:
                 p.unlink()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -162,3 +163,39 @@ def test_sqlite_index_is_durable_and_checks_foreign_keys(tmp_path: Path) -> None
         fk = conn.exec_driver_sql("PRAGMA foreign_keys").scalar()
     assert pragmas == {"journal_mode": "wal", "synchronous": 2}  # 2 = FULL
     assert fk == 1
+
+
+def test_two_writers_racing_on_one_unit_leave_one_row_and_one_file(store: DatasetStore) -> None:
+    cfg, entries = _unit()
+    barrier = threading.Barrier(2)
+    errors: list[BaseException] = []
+
+    def write() -> None:
+        try:
+            with DatasetStore(store.settings) as other:
+                barrier.wait()
+                other.write_unit([cfg], entries)
+        except BaseException as exc:
+            errors.append(exc)
+
+    threads = [threading.Thread(target=write) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    assert (_count(store, PlanRecord), _count(store, FileRecord)) == (3, 1)
+    assert len([p for p in _files_on_disk(store) if p.is_file()]) == 1
+    assert store.verify(sweep_after_s=0, deep=True).ok
+
+
+def test_an_infeasible_configuration_is_stored_without_plans(store: DatasetStore) -> None:
+    cfg, entries = _unit()
+    store.write_unit([cfg], entries)
+    g1 = ConfigurationRecord.from_scene(
+        f.scene(shift=0.3), parent_plan_id=entries[0].record.plan_id, drop_step=6,
+        infeasible_reason="b0 rests out of reach of every robot",
+    )
+    assert store.write_unit([g1], []) is None
+    assert not store.get_configuration(g1.configuration_id).feasible
+    assert store.stats().infeasible_configurations == 1
