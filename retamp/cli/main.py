@@ -5,8 +5,9 @@ from __future__ import annotations
 import typer
 
 from retamp import __version__
-from retamp.cli import scene
+from retamp.cli import dataset, scene
 from retamp.cli.demo import demo
+from retamp.cli.generate import generate
 from retamp.cli.plan import plan
 
 app = typer.Typer(
@@ -18,6 +19,8 @@ app = typer.Typer(
 app.add_typer(scene.app, name="scene")
 app.command("demo")(demo)
 app.command("plan")(plan)
+app.command("generate")(generate)
+app.add_typer(dataset.app, name="dataset")
 
 
 @app.command("version")
