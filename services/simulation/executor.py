@@ -156,6 +156,8 @@ class Executor:
         """Object welded to each robot now, or -1."""
         self.walls_off = np.zeros(len(scene.objects), dtype=bool)
         """Objects that do not touch the walls now (held, or released outside the workspace)."""
+        self.outside = np.zeros(len(scene.objects), dtype=bool)
+        """Released objects not yet wholly inside the workspace (they do not touch the walls)."""
         self._set_arms(trajectory.q[0], np.zeros_like(trajectory.q[0]), kinematics=True)
         self._switch_welds(trajectory.held[0])
 
@@ -218,7 +220,9 @@ class Executor:
             raise InvalidInputError(f"robot {self.scene.robots[robot].id!r} holds nothing at step {self.step}")
         self.data.eq_active[self.index.weld[robot, k]] = 0
         self.holding[robot] = NOT_HELD
-        self._catch_in_walls()
+        if k not in self.holding:
+            self.outside[k] = True
+            self._catch_in_walls()
         return k
 
     def fork(self) -> Executor:
@@ -228,6 +232,7 @@ class Executor:
         other.data = copy.copy(self.data)
         other.holding = self.holding.copy()
         other.walls_off = self.walls_off.copy()
+        other.outside = self.outside.copy()
         return other
 
     # -- state ----------------------------------------------------------------------------------------
@@ -307,6 +312,7 @@ class Executor:
         eq[11] = 0.0
         d.eq_active[e] = 1
         self.holding[r] = k
+        self.outside[k] = False
         self._walls(k, on=False)
 
     def _walls(self, k: int, on: bool) -> None:
@@ -318,18 +324,15 @@ class Executor:
         self.walls_off[k] = not on
 
     def _catch_in_walls(self) -> None:
-        """Free objects that lie wholly inside the workspace touch the walls again."""
-        if not self.walls_off.any():
+        """Released objects that lie wholly inside the workspace touch the walls again."""
+        if not self.outside.any():
             return
-        held = set(int(k) for k in self.holding if k != NOT_HELD)
         lo, hi = np.asarray(self.scene.workspace.lo), np.asarray(self.scene.workspace.hi)
-        for k in np.flatnonzero(self.walls_off):
-            if int(k) in held:
-                continue
-            corners = _box_corners(
-                self.data.xpos[self.index.obj_body[k]], self.data.xmat[self.index.obj_body[k]], self.index.obj_half[k]
-            )
+        for k in np.flatnonzero(self.outside):
+            body = self.index.obj_body[k]
+            corners = _box_corners(self.data.xpos[body], self.data.xmat[body], self.index.obj_half[k])
             if (corners >= lo).all() and (corners <= hi).all():
+                self.outside[k] = False
                 self._walls(int(k), on=True)
 
 
