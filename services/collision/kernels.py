@@ -598,8 +598,8 @@ def _run(
                         if sstamp[x] != st:
                             _place_groups(Fr, gbd, wg, seg, wseg, gl, ngrp[x], x)
                             sstamp[x] = st
-                    for la in range(8):
-                        if wl[a, la, 3] <= 0.0:
+                    for la in range(8):  # links of a beyond b's arm bound cannot touch b
+                        if wl[a, la, 3] <= 0.0 or _link_to_point(wl, a, la, sh, b) >= wl[a, la, 3] + rb:
                             continue
                         for lb in range(8):
                             if wl[b, lb, 3] <= 0.0 or not _ss(wl, a, la, wl, b, lb):
@@ -686,6 +686,15 @@ def _dist3(A: Array, i: int, B: Array, j: int) -> float:  # pragma: no cover - c
     dx = A[i, 0] - B[j, 0]
     dy = A[i, 1] - B[j, 1]
     dz = A[i, 2] - B[j, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True)
+def _link_to_point(wl: Array, r: int, link: int, P: Array, i: int) -> float:  # pragma: no cover - compiled
+    """Distance from the centre of link bound ``wl[r, link]`` to point ``P[i]``."""
+    dx = wl[r, link, 0] - P[i, 0]
+    dy = wl[r, link, 1] - P[i, 1]
+    dz = wl[r, link, 2] - P[i, 2]
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
