@@ -67,7 +67,7 @@ def test_unreachable_goal_fails_with_a_clear_reason() -> None:
     scene = scene.model_copy(update={"objects": [far]})
     outcome = TaskPlanner(scene, plan_ompl).plan(PICK)
     assert not outcome.valid
-    assert "robot 'r0' has no collision-free place pose for 'b0'" in (outcome.reason or "")
+    assert "robot 'r0' has no grasp of 'b0' with which it can also place it" in (outcome.reason or "")
 
 
 def test_handover_between_two_arms_plans_and_validates() -> None:
