@@ -17,7 +17,7 @@ from services.planning.strrt_params import StrrtParams
 
 Array = NDArray[np.float64]
 
-DEFAULT_PARAMS = StrrtParams(grid_aligned=True, time_budget_s=0.5, range=20.0, max_nodes=50_000)
+DEFAULT_PARAMS = StrrtParams(grid_aligned=True, time_budget_s=0.2, range=20.0, max_nodes=50_000)
 """Integer-time states, so the grid trajectory is exactly the path that was checked; edges of at most 20
 steps, so that no motion check spans a long stretch of the other robots' motion."""
 _LOWER = np.ascontiguousarray(JOINT_LIMITS[:, 0])

@@ -54,7 +54,7 @@ PLACE_CLEARANCE = 0.003
 """A box is set down this far (m) above its goal and released; it settles onto its support."""
 MAX_WAIT = 150
 """Longest wait (steps) before a straight move whose way is blocked."""
-MAX_CANDIDATES = 3
+MAX_CANDIDATES = 2
 """Grasp, handover or place configurations tried per task, nearest first."""
 SHOULDER_HEIGHT = 0.163
 """Height of the UR5e shoulder axis above its mount (m)."""
