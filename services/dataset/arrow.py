@@ -10,9 +10,9 @@ import numpy as np
 import pyarrow as pa
 
 from schemas.records import TrajectoryRow
+from schemas.trajectory import NOT_HELD, Trajectory
 from services.dataset.errors import CorruptDataError, StoreInputError
 from services.dataset.fields import FieldSpec, field_specs
-from services.planning.trajectory import NOT_HELD, Trajectory
 
 POSE = 7
 JOINTS = 6

@@ -24,9 +24,9 @@ from typing import Any
 from schemas.plan import Plan
 from schemas.records import ConfigurationRecord, PlanRecord
 from schemas.scene import SceneConfig
+from schemas.trajectory import NOT_HELD, Trajectory
 from services.dataset.fsutil import ensure_dir, fsync_dir, tmp_path, write_durable
 from services.dataset.layout import LAYOUT_VERSION
-from services.planning.trajectory import NOT_HELD, Trajectory
 
 ELEMENTS = ("obj_file", "robot_file", "metadata", "plan", "scene", "sequence", "trajectory")
 TAPAS_TYPES = {"vacuum": "ur5_vacuum", "gripper": "ur5_gripper"}

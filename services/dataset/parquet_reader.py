@@ -11,10 +11,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from schemas.plan import Plan
+from schemas.trajectory import Trajectory
 from services.dataset.arrow import TRAJECTORY_SCHEMA, table_trajectory
 from services.dataset.errors import CorruptDataError
 from services.dataset.layout import PARQUET_META_KEY, check_version
-from services.planning.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

@@ -17,10 +17,10 @@ import pyarrow.parquet as pq
 
 from schemas.plan import Plan
 from schemas.records import FileRecord
+from schemas.trajectory import Trajectory
 from services.dataset.arrow import TRAJECTORY_SCHEMA, check_trajectory, trajectory_sha256, trajectory_table
 from services.dataset.fsutil import ensure_dir, publish, sha256_file, tmp_path
 from services.dataset.layout import LAYOUT_VERSION, PARQUET_COMPRESSION, PARQUET_META_KEY, resolve
-from services.planning.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ from schemas.records import (
     PlanRecord,
     VerifyReport,
 )
+from schemas.trajectory import Trajectory
 from services.dataset import export, jobs, queries
 from services.dataset.arrow import trajectory_sha256
 from services.dataset.db import database_url
@@ -35,7 +36,6 @@ from services.dataset.layout import open_layout, resolve, unit_file
 from services.dataset.parquet_reader import TrajectoryFile
 from services.dataset.parquet_writer import FilePlan, WrittenPlan, write_file
 from services.dataset.verify import SWEEP_AFTER_S, verify
-from services.planning.trajectory import Trajectory
 
 
 class PlanEntry(NamedTuple):

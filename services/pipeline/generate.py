@@ -20,10 +20,10 @@ from retamp import __version__
 from retamp.errors import InvalidInputError
 from schemas import FAMILIES, SceneConfig
 from schemas.records import ConfigurationRecord, PlanRecord, sha256_hex
+from schemas.trajectory import Trajectory
 from services.dataset.store import DatasetStore, PlanEntry
 from services.planning.plan_scene import plan_scene
 from services.planning.registry import DEFAULT_PLANNER
-from services.planning.trajectory import Trajectory
 from services.scenes.sampling import sample
 from services.simulation.drops import choose_drop_steps, drops
 

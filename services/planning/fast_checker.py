@@ -15,10 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from schemas import SceneConfig
+from schemas.trajectory import NOT_HELD
 from services.collision.kernels import Timeline, empty_timeline, state_valid, with_trajectory
 from services.collision.world import IGNORE, World, build_world, set_box_interval, set_held
 from services.planning.tracks import PlanState
-from services.planning.trajectory import NOT_HELD
 from services.scenes.builder import build
 
 Array = NDArray[np.float64]

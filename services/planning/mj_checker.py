@@ -13,10 +13,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from schemas import SceneConfig
+from schemas.trajectory import NOT_HELD
 from services.kinematics.frames import ee_world
 from services.kinematics.transforms import matrix_to_pose
 from services.planning.tracks import PlanState
-from services.planning.trajectory import NOT_HELD
 from services.planning.world_state import ObjectTimeline
 from services.scenes.builder import build
 

@@ -10,8 +10,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from schemas.trajectory import NOT_HELD
 from services.planning.tracks import PlanState
-from services.planning.trajectory import NOT_HELD
 
 Array = NDArray[np.float64]
 

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from retamp.errors import RetampError
 from schemas import SceneConfig, Sequence, Task
 from schemas.plan import Action, Plan, RobotPlan
+from schemas.trajectory import NOT_HELD, Trajectory
 from services.kinematics.frames import ee_world, ik_ee_world, pose_matrix
 from services.kinematics.transforms import rigid_inverse, rot_z
 from services.kinematics.ur5e import nearest
@@ -32,7 +33,6 @@ from services.planning.search import Outcome
 from services.planning.sequences import Reach
 from services.planning.side_grasps import side_grasps
 from services.planning.tracks import PlanState, Track
-from services.planning.trajectory import NOT_HELD, Trajectory
 from services.planning.validation import ValidationReport, validate
 from services.planning.world_state import ObjectTimeline, ee_poses7, initial_holdings
 from services.scenes.feasibility import grasp_poses

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from schemas.plan import Action
-from services.planning.trajectory import NOT_HELD
+from schemas.trajectory import NOT_HELD
 
 Array = NDArray[np.float64]
 

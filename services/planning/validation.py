@@ -15,9 +15,9 @@ import mujoco
 import numpy as np
 
 from schemas import RobotConfig, SceneConfig
+from schemas.trajectory import NOT_HELD, Trajectory
 from services.kinematics.frames import ee_world
 from services.kinematics.transforms import matrix_to_pose, pose_to_matrix, quat_to_matrix, rigid_inverse
-from services.planning.trajectory import NOT_HELD, Trajectory
 from services.scenes.builder import build
 
 PENETRATION_TOL = 1e-3

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from retamp.errors import InvalidInputError, RetampError
 from schemas import Pose, SceneConfig
-from services.planning.trajectory import NOT_HELD, Trajectory
+from schemas.trajectory import NOT_HELD, Trajectory
 from services.scenes.feasibility import check
 from services.simulation.executor import Executor
 from services.simulation.replan_state import new_configuration

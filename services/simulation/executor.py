@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from retamp.errors import InvalidInputError
 from schemas import SceneConfig
-from services.planning.trajectory import NOT_HELD, Trajectory
+from schemas.trajectory import NOT_HELD, Trajectory
 from services.scenes.builder import (
     OBJECT_BITS,
     TIMESTEP,

@@ -25,9 +25,9 @@ from typing import Literal
 import numpy as np
 
 from schemas import ObjectConfig, Pose, RobotConfig, SceneConfig
+from schemas.trajectory import NOT_HELD, Trajectory
 from services.kinematics import pose_error
 from services.kinematics.frames import ee_world, matrix_pose, object_in_ee, pose_matrix
-from services.planning.trajectory import NOT_HELD, Trajectory
 
 ObjectState = Literal["untouched", "held", "placed"]
 

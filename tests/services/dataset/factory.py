@@ -7,8 +7,8 @@ import numpy as np
 from schemas import Bounds, ObjectConfig, Pose, RobotConfig, SceneConfig, Sequence, Task
 from schemas.plan import Action, Plan, RobotPlan
 from schemas.records import ConfigurationRecord, PlanRecord
+from schemas.trajectory import Trajectory
 from services.dataset import PlanEntry
-from services.planning.trajectory import Trajectory
 
 CODE_VERSION = "test-1"
 

@@ -9,11 +9,11 @@ import pytest
 
 from schemas import Bounds, ObjectConfig, Pose, RobotConfig, SceneConfig, Sequence, Task
 from schemas.plan import Plan
+from schemas.trajectory import NOT_HELD, Trajectory
 from services.kinematics.frames import ee_world, ik_ee_world, matrix_pose, pose_matrix
 from services.kinematics.ur5e import nearest
 from services.planning.registry import get_planner
 from services.planning.task_plan import TaskPlanner
-from services.planning.trajectory import NOT_HELD, Trajectory
 from services.planning.world_state import ee_poses7
 from services.scenes.sampling import sample
 from tests.conftest import one_arm_scene

@@ -1,4 +1,8 @@
-"""The trajectory of a plan on the fixed time grid: joints, end-effector and object poses, who holds what."""
+"""The trajectory of a plan on the fixed time grid: joints, end-effector and object poses, who holds what.
+
+A plain numpy record (not a pydantic model): planning produces it, simulation replays it, the store
+writes it to Parquet (its Arrow schema is derived in services/dataset/arrow.py).
+"""
 
 from __future__ import annotations
 
