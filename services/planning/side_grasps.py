@@ -5,13 +5,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from services.scenes.builder import FINGER_AXIS
-from services.scenes.feasibility import GRASP_DEPTH, MAX_GRASP_WIDTH
+from services.scenes.feasibility import GRASP_DEPTH, MAX_GRASP_WIDTH, grasp_frame
 
 Array = NDArray[np.float64]
 FACING = 0.5
 """A side face counts as turned towards the robot when its normal's cosine to the robot exceeds this."""
-_CLOSING = int(np.argmax(np.abs(FINGER_AXIS)))
 
 
 def side_grasps(size: tuple[float, float, float], T_obj: Array, towards: Array, end_effector: str) -> list[Array]:
@@ -25,8 +23,8 @@ def side_grasps(size: tuple[float, float, float], T_obj: Array, towards: Array, 
     half = 0.5 * np.asarray(size, dtype=np.float64)
     out = []
     for axis in range(3):
-        for sign in (1.0, -1.0):
-            n = sign * R[:, axis]
+        for face_sign in (1.0, -1.0):
+            n = face_sign * R[:, axis]
             if abs(n[2]) > 0.5 or float(n @ towards) < FACING:
                 continue
             z = -n
@@ -37,14 +35,5 @@ def side_grasps(size: tuple[float, float, float], T_obj: Array, towards: Array, 
                 origin = face + z * min(GRASP_DEPTH, size[axis] / 2)
             else:
                 origin = face
-            for a in in_face:
-                for s in (1.0, -1.0):
-                    along = s * R[:, a]
-                    T = np.eye(4)
-                    if _CLOSING == 0:
-                        T[:3, 0], T[:3, 1] = along, np.cross(z, along)
-                    else:
-                        T[:3, 0], T[:3, 1] = np.cross(along, z), along
-                    T[:3, 2], T[:3, 3] = z, origin
-                    out.append(T)
+            out += [grasp_frame(z, sign * R[:, a], origin) for a in in_face for sign in (1.0, -1.0)]
     return out

@@ -95,18 +95,19 @@ def grasp_poses(size: tuple[float, float, float], pose: Pose, end_effector: str)
         axes = [a for a in in_face if size[a] <= MAX_GRASP_WIDTH]
         depth = min(GRASP_DEPTH, size[normal_axis] - FINGERTIP_BELOW_EE - FLOOR_CLEARANCE)
         origin = face + z * max(depth, 0.0)
-    out = []
-    for a in axes:
-        for sign in (1.0, -1.0):
-            along = sign * R[:, a]
-            T = np.eye(4)
-            if _CLOSING == 0:  # the face axis becomes EE x (for the gripper: the fingers close along it)
-                T[:3, 0], T[:3, 1] = along, np.cross(z, along)
-            else:
-                T[:3, 0], T[:3, 1] = np.cross(along, z), along
-            T[:3, 2], T[:3, 3] = z, origin
-            out.append(T)
-    return out
+    return [grasp_frame(z, sign * R[:, a], origin) for a in axes for sign in (1.0, -1.0)]
+
+
+def grasp_frame(z: np.ndarray, along: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """The EE pose (4×4) with its z axis ``z``, its closing axis (:data:`FINGER_AXIS`) along the face axis
+    ``along`` (for the gripper: the fingers close across it) and its origin at ``origin``."""
+    T = np.eye(4)
+    if _CLOSING == 0:
+        T[:3, 0], T[:3, 1] = along, np.cross(z, along)
+    else:
+        T[:3, 0], T[:3, 1] = np.cross(along, z), along
+    T[:3, 2], T[:3, 3] = z, origin
+    return T
 
 
 def check(scene: SceneConfig, model: mujoco.MjModel | None = None) -> FeasibilityReport:
