@@ -8,6 +8,9 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
+DEVELOPMENT_TOKEN = "retamp-development-token"
+
+
 class Settings(BaseSettings):
     """Runtime settings; every field can be set as ``RETAMP_<NAME>`` in the environment."""
 
@@ -18,6 +21,19 @@ class Settings(BaseSettings):
     feasibility_tries: int = Field(default=200, ge=1, description="resampling tries per scene")
     database_url: str | None = Field(
         default=None, description="SQL index URL; default sqlite:///{data}/index.sqlite"
+    )
+    broker_url: str | None = Field(
+        default=None,
+        description="Celery broker URL (redis://…); default a SQLite-backed broker under {data}, needing no server",
+    )
+    api_token: str = Field(
+        default=DEVELOPMENT_TOKEN,
+        description="bearer token for writes and admin operations; the default is refused outside development",
+    )
+    api_host: str = Field(default="127.0.0.1", description="address retamp serve binds")
+    api_port: int = Field(default=8000, ge=1, le=65535, description="port retamp serve binds")
+    retrain_threshold: int = Field(
+        default=500, ge=1, description="new plans since the last model of a scope that trigger a refit"
     )
 
 
