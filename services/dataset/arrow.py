@@ -57,11 +57,15 @@ def check_trajectory(traj: Trajectory) -> None:
 
 
 def trajectory_table(plan_id: str, traj: Trajectory) -> pa.Table:
-    """The rows of one plan's trajectory, in the columns of :data:`TRAJECTORY_SCHEMA`."""
+    """The rows of one plan's trajectory, in the columns of :data:`TRAJECTORY_SCHEMA`.
+
+    Columns are built from the numpy buffers directly: ``pa.array`` would import pandas on its first call
+    when pandas is installed, a quarter of a second that the first write of every process would pay.
+    """
     T, R, n_obj = traj.steps, len(traj.robot_ids), len(traj.object_ids)
     columns = {
-        "plan_id": pa.array([plan_id] * T, type=pa.string()),
-        "step": pa.array(np.arange(T, dtype=np.int32), type=pa.int32()),
+        "plan_id": _repeated_string(plan_id, T),
+        "step": _primitive(np.arange(T, dtype=np.int32), pa.int32()),
         "q": _list_column("q", traj.q, R * JOINTS, T),
         "ee": _list_column("ee", traj.ee, R * POSE, T),
         "objects": _list_column("objects", traj.objects, n_obj * POSE, T),
@@ -70,10 +74,24 @@ def trajectory_table(plan_id: str, traj: Trajectory) -> pa.Table:
     return pa.Table.from_arrays([columns[f.name] for f in TRAJECTORY_SCHEMA], schema=TRAJECTORY_SCHEMA)
 
 
+_NUMPY_OF = {pa.float64(): np.float64, pa.float32(): np.float32, pa.int32(): np.int32, pa.int64(): np.int64}
+
+
+def _primitive(values: np.ndarray, arrow_type: pa.DataType) -> pa.Array:
+    flat = np.ascontiguousarray(values, dtype=_NUMPY_OF[arrow_type]).reshape(-1)
+    return pa.Array.from_buffers(arrow_type, len(flat), [None, pa.py_buffer(flat)])
+
+
+def _repeated_string(value: str, count: int) -> pa.Array:
+    encoded = value.encode()
+    offsets = np.arange(count + 1, dtype=np.int32) * len(encoded)
+    return pa.Array.from_buffers(pa.string(), count, [None, pa.py_buffer(offsets), pa.py_buffer(encoded * count)])
+
+
 def _list_column(name: str, values: np.ndarray, width: int, steps: int) -> pa.Array:
     list_type = TRAJECTORY_SCHEMA.field(name).type
-    flat = pa.array(np.ascontiguousarray(values).reshape(-1), type=list_type.value_type)
-    offsets = pa.array(np.arange(steps + 1, dtype=np.int32) * width, type=pa.int32())
+    flat = _primitive(values, list_type.value_type)
+    offsets = _primitive(np.arange(steps + 1, dtype=np.int32) * width, pa.int32())
     return pa.ListArray.from_arrays(offsets, flat, type=list_type)
 
 
