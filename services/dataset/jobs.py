@@ -1,4 +1,10 @@
-"""Job rows: the SQL index is the source of truth of background work (commit the row, then enqueue)."""
+"""Job rows: the SQL index is the source of truth of background work (commit the row, then enqueue).
+
+A job's progress is counted here, not in the broker: each finished unit of work adds its units to
+``done`` in the same transaction that inserts the unit's marker row (kind ``unit``, id a hash of job and
+unit), so a unit that runs twice counts once. The unit that brings ``done`` to ``total`` ends the job.
+States move queued → running → done, or to cancelled or failed; a finished job stays as it is.
+"""
 
 from __future__ import annotations
 
@@ -7,13 +13,22 @@ from typing import Any
 
 from pydantic import ValidationError
 from sqlalchemy import select, update
+from sqlalchemy.dialects import postgresql, sqlite
 
-from schemas.records import JOB_STATES, JobRecord, canonical_json, job_id_for, utc_now
+from schemas.records import JOB_STATES, JobRecord, canonical_json, job_id_for, sha256_hex, utc_now
 from services.dataset.errors import NotFoundError, StoreInputError
 from services.dataset.index import SqlIndex
-from services.dataset.tables import table_of
+from services.dataset.tables import table_of, to_row
 
 MAX_PAGE = 1000
+UNIT_KIND = "unit"
+"""Kind of the marker rows of finished units (left out of job listings)."""
+ACTIVE_STATES = ("queued", "running")
+FINAL_STATES = ("done", "failed", "cancelled")
+
+
+class JobStateError(StoreInputError):
+    """An operation the job's current state does not allow."""
 
 
 def create_job(
@@ -73,6 +88,8 @@ def list_jobs(
         raise StoreInputError(f"limit must be in [1, {MAX_PAGE}] and offset at least 0; got {limit}, {offset}")
     table = table_of(JobRecord)
     stmt = select(table)
+    if kind != UNIT_KIND:
+        stmt = stmt.where(table.c.kind != UNIT_KIND)
     if state is not None:
         stmt = stmt.where(table.c.state == state)
     if kind is not None:
@@ -84,3 +101,69 @@ def list_jobs(
 def job_params(job: JobRecord) -> dict[str, Any]:
     params: dict[str, Any] = json.loads(job.params)
     return params
+
+
+def start_job(index: SqlIndex, job_id: str) -> JobRecord:
+    """Move a queued job to running; a job in any other state is returned as it is."""
+    table = table_of(JobRecord)
+    with index.transaction() as conn:
+        conn.execute(
+            update(table).where(table.c.job_id == job_id, table.c.state == "queued").values(
+                state="running", updated=utc_now()
+            )
+        )
+    return get_job(index, job_id)
+
+
+def complete_unit(index: SqlIndex, job_id: str, unit: str, units: int = 1) -> JobRecord:
+    """Count a finished unit of work (worth ``units`` of ``total``) once, however often it runs.
+
+    The marker insert, the increment and the move to ``done`` (when ``done`` reaches ``total``) are one
+    transaction; ``done = done + units`` is computed by the database, so concurrent workers lose nothing.
+    """
+    if units < 0:
+        raise StoreInputError(f"a unit counts {units}; it must count at least 0")
+    get_job(index, job_id)
+    marker = JobRecord(
+        job_id=sha256_hex(UNIT_KIND, job_id, unit), kind=UNIT_KIND, params=canonical_json({"job": job_id, "unit": unit})
+    )
+    table = table_of(JobRecord)
+    with index.transaction() as conn:
+        dialect_insert = postgresql.insert if conn.dialect.name == "postgresql" else sqlite.insert
+        inserted = conn.execute(dialect_insert(table).on_conflict_do_nothing(), [to_row(marker)]).rowcount
+        if inserted:
+            now = utc_now()
+            conn.execute(update(table).where(table.c.job_id == job_id).values(done=table.c.done + units, updated=now))
+            conn.execute(
+                update(table)
+                .where(table.c.job_id == job_id, table.c.state == "running", table.c.done >= table.c.total)
+                .values(state="done", updated=now)
+            )
+    return get_job(index, job_id)
+
+
+def cancel_job(index: SqlIndex, job_id: str) -> JobRecord:
+    """Cancel a queued or running job: its pending units do nothing. A finished job cannot be cancelled."""
+    table = table_of(JobRecord)
+    with index.transaction() as conn:
+        result = conn.execute(
+            update(table)
+            .where(table.c.job_id == job_id, table.c.state.in_(ACTIVE_STATES), table.c.kind != UNIT_KIND)
+            .values(state="cancelled", updated=utc_now())
+        )
+    job = get_job(index, job_id)
+    if result.rowcount == 0 and job.state != "cancelled":
+        raise JobStateError(f"job {job_id} is {job.state}; only a queued or running job can be cancelled")
+    return job
+
+
+def fail_job(index: SqlIndex, job_id: str, error: str) -> JobRecord:
+    """Mark a queued or running job failed with ``error``; a finished job keeps its state."""
+    table = table_of(JobRecord)
+    with index.transaction() as conn:
+        conn.execute(
+            update(table)
+            .where(table.c.job_id == job_id, table.c.state.in_(ACTIVE_STATES))
+            .values(state="failed", error=error[:2000], updated=utc_now())
+        )
+    return get_job(index, job_id)

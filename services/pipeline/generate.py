@@ -1,11 +1,12 @@
-"""The one place that strings scene → plan → drop → re-plan → store together.
+"""The one place that strings scene → plan → drop → re-plan → store together, in one process.
 
-A job samples configurations from one seed, plans each (up to K plans with different sequences), drops
-objects from the best plan at n dropping steps (thesis Algorithm 1), re-plans every new initial
-configuration g¹ (up to K plans), and recurses to ``depth`` levels. Each configuration with its plans is one
-unit of work, stored atomically (one closed Parquet file, then one index transaction). Everything is
-derived from the job's seed, and a unit whose configuration is already in the index is not planned again,
-so a killed job re-run with the same arguments finishes without duplicates.
+A job samples configurations from one seed (or starts from stored ones), plans each (up to K plans with
+different sequences), drops objects from the best plan at n dropping steps (thesis Algorithm 1), re-plans
+every new initial configuration g¹ (up to K plans), and recurses to ``depth`` levels. Planning one
+configuration and dropping from one plan are the units of work (``services.pipeline.units``); the workers
+run the same units as separate tasks. Everything derives from the job's seed and the ids of what is
+stored, and a unit whose rows are stored is not done again, so a killed job re-run with the same arguments
+finishes without duplicates.
 """
 
 from __future__ import annotations
@@ -14,54 +15,10 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
-
-from retamp import __version__
-from retamp.errors import InvalidInputError
-from schemas import FAMILIES, SceneConfig
-from schemas.records import ConfigurationRecord, PlanRecord, sha256_hex
-from schemas.trajectory import Trajectory
-from services.dataset.store import DatasetStore, PlanEntry
-from services.planning.plan_scene import plan_scene
-from services.planning.registry import DEFAULT_PLANNER
-from services.scenes.sampling import sample
-from services.simulation.drops import choose_drop_steps, drops
-
-CODE_VERSION = f"retamp-{__version__}"
-
-
-@dataclass(frozen=True)
-class GenerateParams:
-    """What a generate job does; every random choice derives from ``seed``."""
-
-    family: str
-    configs: int = 1
-    drops: int = 1
-    plans: int = 10
-    depth: int = 1
-    seed: int = 0
-    budget_s: float = 10.0
-    """Compute budget of each sequence search (one configuration)."""
-    planner: str = DEFAULT_PLANNER
-    robots: int | None = None
-    objects: int | None = None
-
-    def __post_init__(self) -> None:
-        if self.family not in FAMILIES:
-            raise InvalidInputError(f"unknown family {self.family!r}; known: {', '.join(FAMILIES)}")
-        limits = {"configs": (1, 100_000), "drops": (0, 1000), "plans": (1, 1000), "depth": (0, 5)}
-        for name, (lo, hi) in limits.items():
-            value = getattr(self, name)
-            if not lo <= value <= hi:
-                raise InvalidInputError(f"{name} is {value}; allowed range is [{lo}, {hi}]")
-        if not 0 <= self.seed < 2**63:
-            raise InvalidInputError(f"seed is {self.seed}; allowed range is [0, 2**63)")
-        if not 0.0 < self.budget_s <= 3600.0:
-            raise InvalidInputError(f"budget_s is {self.budget_s}; allowed range is (0, 3600] s")
-
-    def unit_seed(self, *path: object) -> int:
-        """A seed for one unit of work, from the job seed and the unit's place in the job."""
-        return int(sha256_hex("unit", self.seed, *path)[:15], 16)
+from schemas.records import ConfigurationRecord
+from services.dataset.store import DatasetStore
+from services.pipeline.params import GenerateParams, planned_units, subtree_units
+from services.pipeline.units import CODE_VERSION, Planned, drop_unit, plan_unit, root_configuration
 
 
 @dataclass
@@ -92,145 +49,62 @@ class Progress:
 ProgressFn = Callable[[Progress], None]
 
 
-@dataclass(frozen=True)
-class _Unit:
-    """A configuration to plan: where it comes from in the job and what it starts from."""
-
-    scene: SceneConfig
-    path: tuple[object, ...]
-    parent_plan_id: str | None = None
-    drop_step: int | None = None
-    drop_offset: int = 0
-    """Steps of the full plan before this configuration (the sum of the drop steps above it)."""
-
-
-def planned_units(params: GenerateParams) -> int:
-    """How many configurations a job plans at most (originals and every g¹ of every level)."""
-    per_original = sum(params.drops**d for d in range(params.depth + 1))
-    return params.configs * per_original
-
-
 def generate(params: GenerateParams, store: DatasetStore, progress: ProgressFn | None = None) -> GenerateSummary:
-    """Run a generate job into ``store``; resumable and idempotent."""
+    """Run a generate job into ``store``; resumable and idempotent.
+
+    Progress counts units out of :func:`planned_units`; the units a job will not reach (below a
+    configuration without a valid plan, or below an infeasible or missing drop) count as done when that
+    becomes known, so ``done`` ends equal to ``total``.
+    """
     started = time.perf_counter()
     summary = GenerateSummary()
     total = planned_units(params)
     done = 0
 
-    def report(kind: str, detail: str) -> None:
+    def report(kind: str, units: int, detail: str) -> None:
+        nonlocal done
+        done += units
         if progress is not None:
             progress(Progress(kind, done, total, detail))
 
-    overrides = {k: v for k, v in (("robots", params.robots), ("objects", params.objects)) if v is not None}
     for i in range(params.configs):
-        scene = sample(params.family, params.unit_seed("config", i), **overrides)
-        frontier = [_Unit(scene=scene, path=("config", i))]
+        frontier = [root_configuration(params, store, i)]
         for level in range(params.depth + 1):
-            next_frontier: list[_Unit] = []
-            for unit in frontier:
-                best = _plan_unit(params, store, unit, summary)
-                done += 1
-                report("configuration", f"level {level}: {len(unit.scene.objects)} objects")
-                if best is None or level == params.depth or params.drops == 0:
+            next_frontier: list[ConfigurationRecord] = []
+            for config in frontier:
+                planned = plan_unit(params, store, config)
+                _add(summary, planned)
+                goes_on = planned.best is not None and level < params.depth and params.drops > 0
+                unreached = 0 if goes_on or level == params.depth else subtree_units(params, level) - 1
+                report("configuration", 1 + unreached, f"level {level}: {config.n_objects} objects")
+                if not goes_on or planned.best is None:
                     continue
-                next_frontier += _drop_unit(params, store, unit, best, summary)
+                dropped = drop_unit(params, store, planned.best, planned.trajectory)
+                summary.drops += params.drops - dropped.missing
+                summary.infeasible += dropped.infeasible
+                summary.simulation_s += dropped.simulation_s
+                summary.storage_s += dropped.storage_s
+                summary.reasons += dropped.reasons
+                lost = params.drops - len(dropped.children)
+                if lost:
+                    report("skip", lost * subtree_units(params, level + 1), f"level {level}: {lost} drops lost")
+                next_frontier += dropped.children
             frontier = next_frontier
     summary.wall_s = time.perf_counter() - started
     return summary
 
 
-def _plan_unit(
-    params: GenerateParams, store: DatasetStore, unit: _Unit, summary: GenerateSummary
-) -> tuple[PlanRecord, Trajectory] | None:
-    """Plan one configuration (or find it already stored) and return its best plan with its trajectory."""
-    config = ConfigurationRecord.from_scene(unit.scene, unit.parent_plan_id, unit.drop_step)
-    if store.index.existing(ConfigurationRecord, [config.configuration_id]):
+def _add(summary: GenerateSummary, planned: Planned) -> None:
+    if planned.new:
+        summary.configurations += 1
+        summary.plans += planned.plans
+        summary.valid_plans += planned.valid
+    else:
         summary.skipped += 1
-        return _best_stored(store, config.configuration_id)
-    summary.configurations += 1
-    seed = params.unit_seed(*unit.path, "plan")
-    entries: list[PlanEntry] = []
-    t0 = time.perf_counter()
-    for attempt in plan_scene(unit.scene, None, "greedy", params.budget_s, params.plans, seed % 2**31, params.planner):
-        s = attempt.summary
-        if s.status == "aborted" and s.failure_reason and s.failure_reason.startswith("pruned"):
-            continue
-        planned = attempt.planned
-        record = PlanRecord.for_sequence(
-            config,
-            s.sequence,
-            seed=seed,
-            code_version=CODE_VERSION,
-            status=s.status,
-            planning_time_s=s.compute_s,
-            makespan=s.makespan if s.valid else None,
-            full_makespan=(s.makespan + unit.drop_offset) if s.valid and s.makespan is not None else None,
-            failure_reason=s.failure_reason,
-        )
-        if any(e.record.plan_id == record.plan_id for e in entries):
-            continue
-        if planned is not None and s.valid:
-            entries.append(PlanEntry(record, planned.trajectory, planned.plan))
-        else:
-            entries.append(PlanEntry(record))
-    summary.planning_s += time.perf_counter() - t0
-    t1 = time.perf_counter()
-    store.write_unit([config], entries)
-    summary.storage_s += time.perf_counter() - t1
-    summary.plans += len(entries)
-    valid = [e for e in entries if e.trajectory is not None and e.record.makespan is not None]
-    summary.valid_plans += len(valid)
-    if not valid:
-        return None
-    best = min(valid, key=lambda e: e.record.makespan or 0)
-    assert best.trajectory is not None
-    return best.record, best.trajectory
+    if planned.reason is not None:
+        summary.reasons.append(f"configuration {planned.configuration_id[:12]}: {planned.reason}")
+    summary.planning_s += planned.planning_s
+    summary.storage_s += planned.storage_s
 
 
-def _best_stored(store: DatasetStore, configuration_id: str) -> tuple[PlanRecord, Trajectory] | None:
-    from schemas.records import PlanFilter
-
-    plans = store.list_plans(PlanFilter(configuration_id=configuration_id, status="success"), limit=1000)
-    valid = [p for p in plans if p.makespan is not None and p.file is not None]
-    if not valid:
-        return None
-    best = min(valid, key=lambda p: (p.makespan, p.plan_id))
-    return best, store.read_trajectory(best.plan_id)
-
-
-def _drop_unit(
-    params: GenerateParams,
-    store: DatasetStore,
-    unit: _Unit,
-    best: tuple[PlanRecord, Trajectory],
-    summary: GenerateSummary,
-) -> list[_Unit]:
-    """Drop objects from the best plan at ``params.drops`` steps; the feasible g¹ become new units."""
-    record, trajectory = best
-    rng = np.random.default_rng(params.unit_seed(*unit.path, "drops"))
-    steps = choose_drop_steps(trajectory, params.drops, rng)
-    t0 = time.perf_counter()
-    results = drops(unit.scene, trajectory, steps, rng)
-    summary.simulation_s += time.perf_counter() - t0
-    summary.drops += len(results)
-    out = []
-    for j, result in enumerate(results):
-        if not result.feasible:
-            summary.infeasible += 1
-            reason = "; ".join(result.reasons) or "infeasible"
-            summary.reasons.append(f"drop at step {result.step}: {reason}")
-            config = ConfigurationRecord.from_scene(result.g1, record.plan_id, result.step, infeasible_reason=reason)
-            t1 = time.perf_counter()
-            store.write_unit([config], [])
-            summary.storage_s += time.perf_counter() - t1
-            continue
-        out.append(
-            _Unit(
-                scene=result.g1,
-                path=(*unit.path, "drop", j),
-                parent_plan_id=record.plan_id,
-                drop_step=result.step,
-                drop_offset=unit.drop_offset + result.step,
-            )
-        )
-    return out
+__all__ = ["CODE_VERSION", "GenerateParams", "GenerateSummary", "Progress", "generate", "planned_units"]
