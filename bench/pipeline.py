@@ -97,7 +97,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer scenes and drops")
     args = parser.parse_args()
     t0 = time.perf_counter()
-    scenes, per_plan, configs = (1, 5, 1) if args.quick else (5, 20, 3)
+    scenes, per_plan, configs = (3, 5, 1) if args.quick else (8, 20, 3)
     result: dict[str, Any] = {"benchmark": "pipeline", "quick": args.quick, "scene": "husky 2x2"}
     result.update(drops_and_replans(scenes, per_plan))
     result.update(storage(configs))
