@@ -9,6 +9,8 @@ from retamp.cli import dataset, scene
 from retamp.cli.demo import demo
 from retamp.cli.generate import generate
 from retamp.cli.plan import plan
+from retamp.cli.serve import serve
+from retamp.cli.worker import worker
 
 app = typer.Typer(
     name="retamp",
@@ -21,6 +23,8 @@ app.command("demo")(demo)
 app.command("plan")(plan)
 app.command("generate")(generate)
 app.add_typer(dataset.app, name="dataset")
+app.command("serve")(serve)
+app.command("worker")(worker)
 
 
 @app.command("version")

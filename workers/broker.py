@@ -1,0 +1,47 @@
+"""The embedded broker: kombu's SQLAlchemy transport on a SQLite file in the data folder; no server.
+
+kombu 5.7 takes SQLite's write lock (``BEGIN IMMEDIATE``) before it marks a message delivered, so two
+worker processes never receive the same message. This transport polls every 0.1 s instead of kombu's
+1 s (each unit of a job waits for one poll) and gives SQLite a 30 s busy timeout.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from kombu.transport import TRANSPORT_ALIASES
+from kombu.transport import sqlalchemy as sqla
+from sqlalchemy import create_engine
+
+from retamp.settings import Settings
+
+SCHEME = "retamp-sqlite"
+BROKER_FILE = "broker.sqlite"
+POLLING_INTERVAL_S = 0.1
+SQLITE_BUSY_TIMEOUT_S = 30.0
+
+
+class EmbeddedChannel(sqla.Channel):
+    def _engine_from_config(self) -> Any:
+        return create_engine(self.connection.client.hostname, connect_args={"timeout": SQLITE_BUSY_TIMEOUT_S})
+
+
+class EmbeddedTransport(sqla.Transport):
+    Channel = EmbeddedChannel
+    polling_interval = POLLING_INTERVAL_S
+
+
+TRANSPORT_ALIASES[SCHEME] = "workers.broker:EmbeddedTransport"
+
+
+def broker_url(settings: Settings) -> str:
+    """``settings.broker_url``, else the embedded broker's file under the data folder."""
+    if settings.broker_url:
+        return settings.broker_url
+    path = (Path(settings.data) / BROKER_FILE).resolve()
+    return f"{SCHEME}+sqlite:///{path}"
+
+
+def is_embedded(url: str) -> bool:
+    return url.startswith(f"{SCHEME}+")

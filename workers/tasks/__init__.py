@@ -1,0 +1,1 @@
+"""Celery tasks; each module is registered in ``workers.app.TASK_MODULES``."""

@@ -1,0 +1,101 @@
+"""Tasks of generate jobs: start a job, plan one configuration, drop from one plan.
+
+Each takes ids, loads the job's parameters from the index, calls one unit of ``services.pipeline`` and
+counts the unit in the index. A unit enqueues the units it creates before it counts itself, so a worker
+lost in between leaves a duplicate (which writes and counts nothing) rather than a job that never ends.
+A cancelled or failed job's pending units do nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import cast
+
+from celery import Task, shared_task
+from celery.exceptions import SoftTimeLimitExceeded
+
+from retamp.errors import RetampError
+from services.dataset import jobs
+from services.dataset.errors import NotFoundError
+from services.dataset.store import DatasetStore
+from services.pipeline.params import GenerateParams, subtree_units
+from services.pipeline.units import drop_unit, plan_unit, root_configuration
+from workers.app import MAX_RETRIES, RetampCelery
+from workers.dispatch import submit
+
+START_JOB = "retamp.start_job"
+PLAN_UNIT = "retamp.plan_unit"
+DROP_UNIT = "retamp.drop_unit"
+
+Body = Callable[[RetampCelery, DatasetStore, GenerateParams], None]
+
+
+def run_unit(task: Task, job_id: str, unit: str, body: Body) -> str:
+    """Run ``body`` for a live job; retry unexpected errors up to the cap, then fail the job."""
+    app = cast(RetampCelery, task.app)
+    store = app.store()
+    try:
+        job = jobs.get_job(store.index, job_id)
+    except NotFoundError:
+        return "missing"
+    if job.state in jobs.FINAL_STATES:
+        return job.state
+    try:
+        body(app, store, GenerateParams.from_json(jobs.job_params(job)))
+    except (RetampError, SoftTimeLimitExceeded) as exc:
+        jobs.fail_job(store.index, job_id, f"{unit}: {type(exc).__name__}: {exc}")
+        return "failed"
+    except Exception as exc:
+        if task.request.retries < MAX_RETRIES:
+            raise task.retry(exc=exc, countdown=min(60, 2**task.request.retries)) from exc
+        jobs.fail_job(store.index, job_id, f"{unit}: {type(exc).__name__}: {exc} (after {MAX_RETRIES} retries)")
+        return "failed"
+    return "ok"
+
+
+@shared_task(name=START_JOB, bind=True, max_retries=MAX_RETRIES)
+def start_job(self: Task, job_id: str) -> str:
+    """Mark the job running and enqueue one plan unit per root configuration (sampled and stored here)."""
+
+    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
+        jobs.start_job(store.index, job_id)
+        for i in range(params.configs):
+            config = root_configuration(params, store, i)
+            store.write_unit([config], [])
+            submit(app, PLAN_UNIT, job_id, config.configuration_id, 0)
+
+    return run_unit(self, job_id, "start", body)
+
+
+@shared_task(name=PLAN_UNIT, bind=True, max_retries=MAX_RETRIES)
+def plan_configuration(self: Task, job_id: str, configuration_id: str, level: int) -> str:
+    """Plan one stored configuration; enqueue the drop from its best plan when the job goes deeper."""
+
+    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
+        config = store.get_configuration(configuration_id)
+        planned = plan_unit(params, store, config)
+        goes_on = planned.best is not None and level < params.depth and params.drops > 0
+        if goes_on and planned.best is not None:
+            submit(app, DROP_UNIT, job_id, planned.best.plan_id, level)
+        unreached = 0 if goes_on or level == params.depth else subtree_units(params, level) - 1
+        key = f"plan:{level}:{config.parent_plan_id}:{configuration_id}"
+        jobs.complete_unit(store.index, job_id, key, 1 + unreached)
+
+    return run_unit(self, job_id, f"plan {configuration_id[:12]}", body)
+
+
+@shared_task(name=DROP_UNIT, bind=True, max_retries=MAX_RETRIES)
+def drop_from_plan(self: Task, job_id: str, plan_id: str, level: int) -> str:
+    """Drop from one plan; enqueue a plan unit per feasible g¹, count the units lost to the others."""
+
+    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
+        dropped = drop_unit(params, store, store.get_plan(plan_id))
+        for child in dropped.children:
+            submit(app, PLAN_UNIT, job_id, child.configuration_id, level + 1)
+        lost = params.drops - len(dropped.children)
+        jobs.complete_unit(store.index, job_id, f"drop:{plan_id}", lost * subtree_units(params, level + 1))
+
+    return run_unit(self, job_id, f"drop {plan_id[:12]}", body)
+
+
+__all__ = ["DROP_UNIT", "PLAN_UNIT", "START_JOB", "drop_from_plan", "plan_configuration", "start_job"]
