@@ -36,6 +36,7 @@ class GenerateParams:
     roots: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "budget_s", float(self.budget_s))  # 2 and 2.0 are one job
         if self.family not in FAMILIES:
             raise InvalidInputError(f"unknown family {self.family!r}; known: {', '.join(FAMILIES)}")
         limits = {"configs": (1, 100_000), "drops": (0, 1000), "plans": (1, 1000), "depth": (0, 5)}
