@@ -1,58 +1,191 @@
-"""``retamp demo``: the main job on the embedded default, end to end, with progress."""
+"""``retamp demo``: the embedded service end to end — start it, submit a small job over HTTP, follow its
+progress, summarise what was stored, stop.
+
+The demo is a list of steps (:data:`STEPS`), each a function of one :class:`Demo` that it reads and adds
+to; a new step (say, train a model and ask ``/rank`` once) is one function appended to the list.
+"""
 
 from __future__ import annotations
 
-from typing import Annotated
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any
 
+import httpx
 import typer
-from rich.progress import Progress
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from retamp.cli.common import DataOption, handle_errors, print_json, settings_for
-from schemas import FAMILIES
+from retamp.cli.common import DataOption, err_console, fail, print_json
+
+START_TIMEOUT_S = 90.0
+JOB_TIMEOUT_S = 600.0
+STOP_TIMEOUT_S = 60.0
+
+
+@dataclass
+class Demo:
+    """What the steps share: the service's address and token, the job's inputs, and the summary so far."""
+
+    url: str
+    token: str
+    data: Path
+    seed: int
+    job: dict[str, Any] = field(default_factory=lambda: {"drops": 1, "plans": 2, "depth": 1, "budget_s": 10.0})
+    summary: dict[str, Any] = field(default_factory=dict)
+    http: httpx.Client = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.http = httpx.Client(base_url=self.url, timeout=60.0, headers={"Authorization": f"Bearer {self.token}"})
+
+    def call(self, method: str, path: str, **kwargs: Any) -> Any:
+        """One request; a 4xx/5xx answer ends the demo with the service's message."""
+        response = self.http.request(method, path, **kwargs)
+        if response.status_code >= 400:
+            fail(f"{method} {path}: {response.status_code} {response.text[:500]}")
+        return response.json()
+
+
+Step = Callable[[Demo], None]
+
+
+def submit_job(demo: Demo) -> None:
+    """Store a husky scene sampled from the seed, then submit a drop-and-replan job on it."""
+    scene = demo.call("POST", "/scenes", json={"family": "husky", "seed": demo.seed})
+    job = demo.call("POST", "/jobs", json={"scene_id": scene["id"], "seed": demo.seed, **demo.job})
+    demo.summary["scene"] = {k: scene[k] for k in ("id", "family", "n_robots", "n_objects")}
+    demo.summary["job"] = {"id": job["id"], "total_units": job["total"]}
+
+
+def follow_job(demo: Demo) -> None:
+    """Poll the job until it ends, with its progress (units done of the job's total)."""
+    job_id = demo.summary["job"]["id"]
+    deadline = time.monotonic() + JOB_TIMEOUT_S
+    columns = (TextColumn("[bold]job"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
+               TimeElapsedColumn())
+    with Progress(*columns, console=err_console, transient=True) as progress:
+        bar = progress.add_task("queued", total=None)
+        while True:
+            job = demo.call("GET", f"/jobs/{job_id}")
+            progress.update(bar, completed=job["done"], total=job["total"], description=job["state"])
+            if job["state"] not in ("queued", "running"):
+                break
+            if time.monotonic() > deadline:
+                fail(f"job {job_id} did not finish within {JOB_TIMEOUT_S:.0f} s (state {job['state']})")
+            time.sleep(0.5)
+    demo.summary["job"].update(state=job["state"], done=job["done"], error=job["error"])
+
+
+def summarize(demo: Demo) -> None:
+    """What the job stored: plans by status, the makespans of originals and re-plans, where the docs are."""
+    plans = demo.call("GET", "/plans", params={"limit": 1000})["items"]
+    originals = [p for p in plans if p["parent_plan_id"] is None]
+    replans = [p for p in plans if p["parent_plan_id"] is not None]
+
+    def makespans(rows: list[dict[str, Any]], key: str) -> list[int]:
+        return sorted(r[key] for r in rows if r["status"] == "success" and r[key] is not None)
+
+    by_status: dict[str, int] = {}
+    for p in plans:
+        by_status[p["status"]] = by_status.get(p["status"], 0) + 1
+    demo.summary["plans"] = {
+        "total": len(plans),
+        "by_status": by_status,
+        "original_makespans": makespans(originals, "makespan"),
+        "replan_makespans": makespans(replans, "makespan"),
+        "replan_full_makespans": makespans(replans, "full_makespan"),
+    }
+    if plans:
+        demo.summary["example_trajectory"] = f"/plans/{plans[0]['plan_id']}/trajectory?format=parquet"
+    demo.summary["api_docs"] = "/docs of a running service: retamp serve --data DIR, then http://127.0.0.1:8000/docs"
+    demo.summary["data"] = str(demo.data)
+
+
+STEPS: list[tuple[str, Step]] = [
+    ("submitting a job over HTTP", submit_job),
+    ("following the job", follow_job),
+    ("summarising the dataset", summarize),
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@contextmanager
+def embedded_service(data: Path, port: int, token: str) -> Iterator[str]:
+    """``retamp serve`` in a child process until the block ends; yields its URL once /healthz answers."""
+    env = {**os.environ, "RETAMP_API_TOKEN": token, "RETAMP_ENVIRONMENT": "development"}
+    for name in ("RETAMP_DATABASE_URL", "RETAMP_BROKER_URL"):
+        env.pop(name, None)
+    log_path = data / "serve.log"
+    url = f"http://127.0.0.1:{port}"
+    with open(log_path, "wb") as log:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "retamp.cli.main", "serve", "--port", str(port), "--data", str(data)],
+            env=env, stdout=log, stderr=subprocess.STDOUT,
+        )
+    try:
+        with err_console.status("starting the service (API and one worker process)"):
+            deadline = time.monotonic() + START_TIMEOUT_S
+            while not _healthy(url):
+                if proc.poll() is not None or time.monotonic() > deadline:
+                    fail(f"the service did not start; its log ({log_path}):\n{log_path.read_text()[-2000:]}")
+                time.sleep(0.3)
+        yield url
+    finally:
+        with err_console.status("stopping the service"):
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def _healthy(url: str) -> bool:
+    try:
+        return httpx.get(f"{url}/healthz", timeout=2.0).status_code == 200
+    except httpx.HTTPError:
+        return False
 
 
 def demo(
-    seed: Annotated[int, typer.Option(min=0, help="seed of the first scene")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the scene and of the job")] = 0,
+    port: Annotated[int | None, typer.Option(min=1, max=65535, help="port (default: a free one)")] = None,
     data: DataOption = None,
 ) -> None:
-    """Sample, check and render one scene of each family into DATA/demo, then print a summary."""
-    from services.scenes.feasibility import check
-    from services.scenes.render import render
-    from services.scenes.sampling import sample
+    """Start the embedded service, submit a small drop-and-replan job over HTTP, follow it, summarise, stop.
 
-    settings = settings_for(data)
-    out = settings.data / "demo"
-    out.mkdir(parents=True, exist_ok=True)
-    summary: list[dict[str, object]] = []
-    with Progress(transient=True) as progress:
-        bar = progress.add_task("scenes", total=len(FAMILIES) * 3)
-        for family in FAMILIES:
-            try:
-                progress.update(bar, description=f"{family}: sampling")
-                scene = sample(family, seed)
-                progress.advance(bar)
-                progress.update(bar, description=f"{family}: checking")
-                report = check(scene)
-                progress.advance(bar)
-                progress.update(bar, description=f"{family}: rendering")
-                scene_file = out / f"{family}.json"
-                scene_file.write_text(scene.model_dump_json(indent=2))
-                image = out / f"{family}.png"
-                render(scene, image)
-                progress.advance(bar)
-            except Exception as exc:
-                handle_errors(exc)
-            summary.append(
-                {
-                    "family": family,
-                    "seed": scene.seed,
-                    "robots": len(scene.robots),
-                    "objects": len(scene.objects),
-                    "feasible": report.ok,
-                    "scene": str(scene_file),
-                    "image": str(image),
-                }
-            )
-    print_json({"demo": summary})
-    if not all(s["feasible"] for s in summary):
+    Without --data the service runs in a temporary folder that is removed afterwards.
+    """
+    token = os.environ.get("RETAMP_API_TOKEN") or secrets.token_urlsafe(24)
+    with tempfile.TemporaryDirectory(prefix="retamp-demo-") as tmp:
+        root = Path(data) if data is not None else Path(tmp)
+        root.mkdir(parents=True, exist_ok=True)
+        started = time.perf_counter()
+        with embedded_service(root, port or free_port(), token) as url:
+            run = Demo(url=url, token=token, data=root, seed=seed)
+            err_console.print(f"service at {url} (API docs at {url}/docs), data in {root}")
+            for title, step in STEPS:
+                err_console.print(f"[bold]»[/bold] {title}")
+                step(run)
+            run.http.close()
+        run.summary["wall_s"] = round(time.perf_counter() - started, 1)
+        if data is None:
+            run.summary["data"] = "(temporary folder, removed; pass --data DIR to keep it)"
+        print_json({"demo": run.summary})
+    if run.summary["job"]["state"] != "done":
         raise typer.Exit(1)
