@@ -2,8 +2,10 @@
 
 Prints one JSON object. On husky 2×2 scenes: ``drops_per_cpu_minute`` (execute to the dropping step,
 release, settle, build and check g¹; CPU time of this process), ``replans_per_cpu_minute`` (valid re-plans
-found per CPU minute by a search for 10 plans from each feasible g¹), and ``storage_share`` (writing and
-indexing over the wall time of a whole ``generate`` job). ``--quick`` uses fewer scenes and drops.
+found per CPU minute by a search for 10 plans from each feasible g¹; a g¹ whose sequence space is empty
+counts its CPU time and no plans), and ``storage_share`` (writing and indexing over the wall time of a
+whole ``generate`` job with the command's defaults: 10 plans per configuration, a 10 s search budget;
+each unit pays three fsyncs, of the file, its folder and the WAL). ``--quick`` uses fewer scenes and drops.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ def _original(seed: int) -> tuple[Any, Any] | None:
 
 
 def drops_and_replans(scenes: int, drops_per_plan: int) -> dict[str, Any]:
+    from retamp.errors import InvalidInputError
     from services.planning.plan_scene import plan_scene
     from services.simulation.drops import choose_drop_steps, drops
 
@@ -44,6 +47,7 @@ def drops_and_replans(scenes: int, drops_per_plan: int) -> dict[str, Any]:
     replan_cpu = 0.0
     n_replans = 0
     feasible = 0
+    unplannable = 0
     for k in range(scenes):
         found = _original(2000 + k)
         if found is None:
@@ -60,15 +64,17 @@ def drops_and_replans(scenes: int, drops_per_plan: int) -> dict[str, Any]:
                 continue
             feasible += 1
             c1 = time.process_time()
-            n_replans += sum(
-                a.summary.valid for a in plan_scene(result.g1, None, "greedy", 10.0, 10, k)
-            )
+            try:
+                n_replans += sum(a.summary.valid for a in plan_scene(result.g1, None, "greedy", 10.0, 10, k))
+            except InvalidInputError:
+                unplannable += 1
             replan_cpu += time.process_time() - c1
     return {
         "drops": n_drops,
         "drop_cpu_s": round(drop_cpu, 3),
         "drops_per_cpu_minute": round(60.0 * n_drops / drop_cpu, 1) if drop_cpu else None,
         "feasible_g1_replanned": feasible,
+        "g1_without_valid_sequences": unplannable,
         "replans": n_replans,
         "replan_cpu_s": round(replan_cpu, 3),
         "replans_per_cpu_minute": round(60.0 * n_replans / replan_cpu, 1) if replan_cpu else None,
@@ -81,7 +87,7 @@ def storage(configs: int) -> dict[str, Any]:
     from services.pipeline.generate import GenerateParams, generate
 
     with tempfile.TemporaryDirectory() as tmp:
-        params = GenerateParams(family="husky", configs=configs, drops=2, plans=3, depth=1, seed=11, budget_s=5.0)
+        params = GenerateParams(family="husky", configs=configs, drops=2, depth=1, seed=11, robots=2, objects=2)
         with open_store(get_settings(data=Path(tmp))) as store:
             summary = generate(params, store)
     return {
