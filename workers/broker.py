@@ -1,7 +1,7 @@
 """The embedded broker: kombu's SQLAlchemy transport on a SQLite file in the data folder; no server.
 
 kombu 5.7 takes SQLite's write lock (``BEGIN IMMEDIATE``) before it marks a message delivered, so two
-worker processes never receive the same message. This transport polls every 0.1 s instead of kombu's
+worker processes never receive the same message. This transport polls every 0.05 s instead of kombu's
 1 s (each unit of a job waits for one poll) and gives SQLite a 30 s busy timeout.
 """
 
@@ -18,7 +18,7 @@ from retamp.settings import Settings
 
 SCHEME = "retamp-sqlite"
 BROKER_FILE = "broker.sqlite"
-POLLING_INTERVAL_S = 0.1
+POLLING_INTERVAL_S = 0.05
 SQLITE_BUSY_TIMEOUT_S = 30.0
 
 

@@ -22,7 +22,7 @@ def test_the_app_is_json_only_acks_late_prefetch_one_and_time_limited(tmp_path: 
 
 def test_the_tasks_have_stable_names_and_capped_retries(tmp_path: Path) -> None:
     app = create_celery(Settings(data=tmp_path), eager=True)
-    for name in ("retamp.start_job", "retamp.plan_unit", "retamp.drop_unit"):
+    for name in ("retamp.start_job", "retamp.root_unit", "retamp.plan_unit", "retamp.drop_unit"):
         assert app.tasks[name].max_retries == 3
         assert queue_for(name) == "jobs"
     assert queue_for("retamp.train") == "training"

@@ -70,7 +70,7 @@ def test_two_workers_share_one_job_and_cancel_stops_its_pending_units(
         job = wait_for(lambda: finished(client, shared["id"]), 150, "the shared job to finish")
         assert job["state"] == "done" and job["done"] == job["total"] == 8, job
         logs = [p.read_text() for p in sorted(tmp_path.glob("worker-*.log"))]
-        assert len(logs) == 2 and all("retamp.plan_unit" in log for log in logs), "one worker ran every unit"
+        assert len(logs) == 2 and all("retamp.root_unit" in log for log in logs), "one worker ran every root unit"
 
         long = client.post("/jobs", json={**SAMPLED, **TINY, "configs": 8, "seed": 2}, headers=AUTH).json()
         wait_for(lambda: client.get(f"/jobs/{long['id']}").json()["done"] >= 1, 90, "the first unit")

@@ -1,4 +1,5 @@
-"""Tasks of generate jobs: start a job, plan one configuration, drop from one plan.
+"""Tasks of generate jobs: start a job, plan one root configuration (sampled there), plan one configuration,
+drop from one plan.
 
 Each takes ids, loads the job's parameters from the index, calls one unit of ``services.pipeline`` and
 counts the unit in the index. A unit enqueues the units it creates before it counts itself, so a worker
@@ -15,6 +16,7 @@ from celery import Task, shared_task
 from celery.exceptions import SoftTimeLimitExceeded
 
 from retamp.errors import RetampError
+from schemas.records import ConfigurationRecord
 from services.dataset import jobs
 from services.dataset.errors import NotFoundError
 from services.dataset.store import DatasetStore
@@ -24,6 +26,7 @@ from workers.app import MAX_RETRIES, RetampCelery
 from workers.dispatch import submit
 
 START_JOB = "retamp.start_job"
+ROOT_UNIT = "retamp.root_unit"
 PLAN_UNIT = "retamp.plan_unit"
 DROP_UNIT = "retamp.drop_unit"
 
@@ -55,33 +58,49 @@ def run_unit(task: Task, job_id: str, unit: str, body: Body) -> str:
 
 @shared_task(name=START_JOB, bind=True, max_retries=MAX_RETRIES)
 def start_job(self: Task, job_id: str) -> str:
-    """Mark the job running and enqueue one plan unit per root configuration (sampled and stored here)."""
+    """Mark the job running and enqueue one root unit per configuration it starts from."""
 
     def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
         jobs.start_job(store.index, job_id)
         for i in range(params.configs):
-            config = root_configuration(params, store, i)
-            store.write_unit([config], [])
-            submit(app, PLAN_UNIT, job_id, config.configuration_id, 0)
+            submit(app, ROOT_UNIT, job_id, i)
 
     return run_unit(self, job_id, "start", body)
 
 
-@shared_task(name=PLAN_UNIT, bind=True, max_retries=MAX_RETRIES)
-def plan_configuration(self: Task, job_id: str, configuration_id: str, level: int) -> str:
-    """Plan one stored configuration; enqueue the drop from its best plan when the job goes deeper."""
+@shared_task(name=ROOT_UNIT, bind=True, max_retries=MAX_RETRIES)
+def plan_root(self: Task, job_id: str, index: int) -> str:
+    """Sample (or load) the job's ``index``-th configuration, store it and plan it."""
 
     def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
-        config = store.get_configuration(configuration_id)
-        planned = plan_unit(params, store, config)
-        goes_on = planned.best is not None and level < params.depth and params.drops > 0
-        if goes_on and planned.best is not None:
-            submit(app, DROP_UNIT, job_id, planned.best.plan_id, level)
-        unreached = 0 if goes_on or level == params.depth else subtree_units(params, level) - 1
-        key = f"plan:{level}:{config.parent_plan_id}:{configuration_id}"
-        jobs.complete_unit(store.index, job_id, key, 1 + unreached)
+        config = root_configuration(params, store, index)
+        store.write_unit([config], [])
+        _plan(app, store, params, job_id, config, 0)
+
+    return run_unit(self, job_id, f"root {index}", body)
+
+
+@shared_task(name=PLAN_UNIT, bind=True, max_retries=MAX_RETRIES)
+def plan_configuration(self: Task, job_id: str, configuration_id: str, level: int) -> str:
+    """Plan one stored configuration."""
+
+    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
+        _plan(app, store, params, job_id, store.get_configuration(configuration_id), level)
 
     return run_unit(self, job_id, f"plan {configuration_id[:12]}", body)
+
+
+def _plan(
+    app: RetampCelery, store: DatasetStore, params: GenerateParams, job_id: str, config: ConfigurationRecord, level: int
+) -> None:
+    """Plan ``config``; enqueue the drop from its best plan when the job goes deeper; count the unit."""
+    planned = plan_unit(params, store, config)
+    goes_on = planned.best is not None and level < params.depth and params.drops > 0
+    if goes_on and planned.best is not None:
+        submit(app, DROP_UNIT, job_id, planned.best.plan_id, level)
+    unreached = 0 if goes_on or level == params.depth else subtree_units(params, level) - 1
+    key = f"plan:{level}:{config.parent_plan_id}:{config.configuration_id}"
+    jobs.complete_unit(store.index, job_id, key, 1 + unreached)
 
 
 @shared_task(name=DROP_UNIT, bind=True, max_retries=MAX_RETRIES)
@@ -98,4 +117,6 @@ def drop_from_plan(self: Task, job_id: str, plan_id: str, level: int) -> str:
     return run_unit(self, job_id, f"drop {plan_id[:12]}", body)
 
 
-__all__ = ["DROP_UNIT", "PLAN_UNIT", "START_JOB", "drop_from_plan", "plan_configuration", "start_job"]
+__all__ = [
+    "DROP_UNIT", "PLAN_UNIT", "ROOT_UNIT", "START_JOB", "drop_from_plan", "plan_configuration", "plan_root", "start_job"
+]
