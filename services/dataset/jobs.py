@@ -130,8 +130,8 @@ def complete_unit(index: SqlIndex, job_id: str, unit: str, units: int = 1) -> Jo
     table = table_of(JobRecord)
     with index.transaction() as conn:
         dialect_insert = postgresql.insert if conn.dialect.name == "postgresql" else sqlite.insert
-        inserted = conn.execute(dialect_insert(table).on_conflict_do_nothing(), [to_row(marker)]).rowcount
-        if inserted:
+        insert = dialect_insert(table).values(**to_row(marker)).on_conflict_do_nothing().returning(table.c.job_id)
+        if conn.execute(insert).first() is not None:  # the marker is new: this unit was not counted yet
             now = utc_now()
             conn.execute(update(table).where(table.c.job_id == job_id).values(done=table.c.done + units, updated=now))
             conn.execute(
