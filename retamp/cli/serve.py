@@ -59,6 +59,8 @@ def serve(
 
     from api.app import check_settings, create_app
     from services.dataset.store import open_store
+    from workers.app import create_celery
+    from workers.reconcile import resume_unfinished
 
     settings = settings_for(data)
     overrides = {k: v for k, v in (("api_host", host), ("api_port", port)) if v is not None}
@@ -66,10 +68,13 @@ def serve(
         settings = settings.model_copy(update=overrides)
     try:
         check_settings(settings)
-        open_store(settings).close()  # create the data folder and migrate the index before the worker starts
+        with open_store(settings) as store:  # creates the data folder, migrates the index before the worker starts
+            resumed = resume_unfinished(store, create_celery(settings)) if workers else []
         app = create_app(settings)
     except Exception as exc:
         handle_errors(exc)
+    if resumed:
+        err_console.print(f"retamp: resuming {len(resumed)} unfinished job(s)")
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # stop the worker too, not just this process
     err_console.print(f"retamp: API on http://{settings.api_host}:{settings.api_port} (docs at /docs), "
                       f"{workers} worker process(es), data in {settings.data}")
