@@ -82,6 +82,7 @@ RECORD_STATUSES: tuple[str, ...] = ("success", "failed", "aborted", "infeasible"
 JobState = Literal["queued", "running", "done", "failed", "cancelled"]
 JOB_STATES: tuple[str, ...] = ("queued", "running", "done", "failed", "cancelled")
 SplitName = Literal["train", "val", "test"]
+ModelObjective = Literal["mse", "pairwise"]
 
 
 def canonical_json(value: Any) -> str:
@@ -292,6 +293,9 @@ class ModelRecord(Record):
     data_summary: Json = "{}"
     active: Annotated[bool, Indexed()] = False
     created: UtcDateTime = Field(default_factory=utc_now)
+    objective: ModelObjective = Field(default="mse", description="training loss: mse, or mse plus pairwise ranking")
+    architecture: Json = Field(default="{}", description="the network's shape, to rebuild it before loading weights")
+    plans_seen: int = Field(default=0, ge=0, description="successful plans of the scope in the index when trained")
 
 
 class DatasetRecord(Record):

@@ -9,7 +9,9 @@ from retamp.cli import dataset, scene
 from retamp.cli.demo import demo
 from retamp.cli.generate import generate
 from retamp.cli.plan import plan
+from retamp.cli.rank import rank
 from retamp.cli.serve import serve
+from retamp.cli.train import train
 from retamp.cli.worker import worker
 
 app = typer.Typer(
@@ -25,6 +27,8 @@ app.command("generate")(generate)
 app.add_typer(dataset.app, name="dataset")
 app.command("serve")(serve)
 app.command("worker")(worker)
+app.command("train")(train)
+app.command("rank")(rank)
 
 
 @app.command("version")

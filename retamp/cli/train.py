@@ -1,0 +1,63 @@
+"""``retamp train``: fit a makespan model on the dataset's plans of one scope and register it."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from retamp.cli.common import DataOption, err_console, handle_errors, print_json, settings_for
+
+
+def train(
+    scope: Annotated[str, typer.Option(help="a scene family, or 'unified' for all families")] = "unified",
+    epochs: Annotated[int, typer.Option(min=1, help="passes over the training set")] = 30,
+    batch_size: Annotated[int, typer.Option("--batch-size", min=2, help="plans per step")] = 32,
+    objective: Annotated[str, typer.Option(help="mse, or pairwise (mse plus a ranking loss)")] = "mse",
+    lr: Annotated[float, typer.Option(help="initial learning rate (linear decay to 0)")] = 1e-3,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the split, the initial weights and the batches")] = 0,
+    activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
+    data: DataOption = None,
+) -> None:
+    """Train on every successful plan of SCOPE (80/20 split by configuration), write loss curves, register."""
+    from services.dataset.store import open_store
+    from services.learning.jsonable import json_safe
+    from services.learning.scopes import check_scope
+    from services.learning.trainer import final_losses, train_and_register
+    from services.learning.training import TrainParams
+
+    settings = settings_for(data)
+    try:
+        check_scope(scope)
+        params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed)
+        with open_store(settings) as store, Progress(
+            TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
+            TimeElapsedColumn(), console=err_console, transient=True,
+        ) as progress:
+            bar = progress.add_task("", total=None)
+
+            def show(step: int, total: int, losses: dict[str, float]) -> None:
+                progress.update(bar, completed=step, total=total, description=f"mse {losses['mse']:.4f}")
+
+            outcome = train_and_register(store, params, show, activate=activate)
+    except Exception as exc:
+        handle_errors(exc)
+    record = outcome.record
+    print_json(
+        json_safe({
+            "version": record.version,
+            "scope": record.scope,
+            "objective": record.objective,
+            "active": record.active,
+            "weights_file": record.weights_file,
+            "weights_sha256": record.weights_sha256,
+            "final": final_losses(outcome.result),
+            "train": outcome.result.metrics["train"],
+            "test": outcome.result.metrics["test"],
+            "data": json.loads(record.data_summary),
+            "files": [str(f) for f in outcome.files],
+            "wall_s": round(outcome.result.wall_s, 3),
+        })
+    )

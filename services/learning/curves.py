@@ -1,0 +1,81 @@
+"""Training logs on disk: ``metrics.csv`` (every step), ``metrics.json`` (final) and loss curves like Fig. 4.2."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, fields
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from services.dataset.fsutil import write_durable
+from services.learning.jsonable import json_safe
+from services.learning.training import StepLog
+
+SMOOTHING = 0.9
+"""Weight of the past in the exponential smoothing of the dark curves (as TensorBoard's 0.9)."""
+PANELS = (
+    ("train", "mse", "(a) Loss/train (MSE)"),
+    ("train", "avg_scaled", "(b) Loss/avg_unorm_train (steps)"),
+    ("train", "avg_normalized", "(c) Loss/avg_norm_train"),
+    ("test", "avg_scaled", "(d) Loss/avg_unorm_test (steps)"),
+    ("test", "avg_normalized", "(e) Loss/avg_norm_test"),
+    ("test", "mse", "(f) Loss/test (MSE)"),
+)
+
+
+def smooth(values: Sequence[float], weight: float = SMOOTHING) -> list[float]:
+    out: list[float] = []
+    last: float | None = None
+    for v in values:
+        last = v if last is None else weight * last + (1.0 - weight) * v
+        out.append(last)
+    return out
+
+
+def log_csv(log: Sequence[StepLog]) -> bytes:
+    buf = io.StringIO()
+    names = [f.name for f in fields(StepLog)]
+    writer = csv.DictWriter(buf, fieldnames=names)
+    writer.writeheader()
+    for row in log:
+        writer.writerow(asdict(row))
+    return buf.getvalue().encode()
+
+
+def loss_figure(log: Sequence[StepLog], title: str, path: Path) -> Path:
+    """Six panels: train MSE, train eq. 3.7 and 3.8, test eq. 3.7 and 3.8, test MSE; raw light, smoothed dark."""
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7))
+    for ax, (split, key, label) in zip(axes.flat, PANELS, strict=True):
+        rows = [r for r in log if r.split == split]
+        steps = np.array([r.step for r in rows])
+        values = [float(getattr(r, key)) for r in rows]
+        ax.plot(steps, values, color="tab:green", alpha=0.3, linewidth=1)
+        ax.plot(steps, smooth(values), color="darkgreen", linewidth=1.5)
+        ax.set_title(label)
+        ax.set_xlabel("step")
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    write_durable(path, buf.getvalue())
+    return path
+
+
+def write_training_logs(out_dir: Path, log: Sequence[StepLog], metrics: dict[str, Any], title: str) -> list[Path]:
+    """Write the three files into ``out_dir`` (each atomically); returns their paths."""
+    csv_path, json_path, png_path = out_dir / "metrics.csv", out_dir / "metrics.json", out_dir / "loss_curves.png"
+    write_durable(csv_path, log_csv(log))
+    write_durable(json_path, (json.dumps(json_safe(metrics), indent=2) + "\n").encode())
+    loss_figure(log, title, png_path)
+    return [csv_path, json_path, png_path]

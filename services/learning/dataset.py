@@ -1,0 +1,171 @@
+"""Training data from the dataset store: the successful plans of a scope, encoded, and their split.
+
+A re-plan configuration is close kin of the configuration it was dropped from, so the 80/20 split is by
+*root* configuration (an original and every configuration dropped from it, at any depth, fall on one
+side): no configuration, and no drop of it, is in both the training and the test set.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from sqlalchemy import select
+
+from retamp.errors import InvalidInputError
+from schemas import SceneConfig, Sequence
+from schemas.records import ConfigurationRecord, PlanFilter, PlanRecord
+from services.dataset.queries import MAX_PAGE
+from services.dataset.store import DatasetStore
+from services.dataset.tables import table_of
+from services.learning.features import SequenceFeatures, concat, encode
+from services.learning.scopes import families_of, is_unified
+
+TEST_FRACTION = 0.2
+IN_CHUNK = 500
+
+
+@dataclass(frozen=True)
+class TrainingData:
+    """Encoded plans: features, makespans (steps), configuration index and root of each row."""
+
+    features: SequenceFeatures
+    makespans: NDArray[np.float32]
+    groups: NDArray[np.int64]
+    """Index of each row's configuration (rows of one configuration share it)."""
+    roots: tuple[str, ...]
+    """Root configuration id of each row."""
+    configuration_ids: tuple[str, ...]
+    families: dict[str, int] = field(default_factory=dict)
+    """Successful plans per family."""
+
+    def __len__(self) -> int:
+        return len(self.makespans)
+
+    def subset(self, rows: NDArray[np.int64]) -> TrainingData:
+        fam: dict[str, int] = {}
+        return TrainingData(
+            SequenceFeatures(self.features.x[rows], self.features.padding[rows]),
+            self.makespans[rows],
+            self.groups[rows],
+            tuple(self.roots[i] for i in rows),
+            self.configuration_ids,
+            fam,
+        )
+
+
+@dataclass(frozen=True)
+class Split:
+    train: TrainingData
+    test: TrainingData
+    train_roots: tuple[str, ...]
+    test_roots: tuple[str, ...]
+
+
+def successful_plans(store: DatasetStore, families: Iterable[str]) -> list[PlanRecord]:
+    """Every successful plan of ``families``, paged in the store's stable order."""
+    plans: list[PlanRecord] = []
+    for family in families:
+        offset = 0
+        while True:
+            page = store.list_plans(PlanFilter(family=family, status="success"), limit=MAX_PAGE, offset=offset)  # type: ignore[arg-type]
+            plans += page
+            if len(page) < MAX_PAGE:
+                break
+            offset += MAX_PAGE
+    return [p for p in plans if p.makespan is not None]
+
+
+def _configurations(store: DatasetStore, ids: Iterable[str]) -> dict[str, ConfigurationRecord]:
+    table = table_of(ConfigurationRecord)
+    wanted = sorted(set(ids))
+    out: dict[str, ConfigurationRecord] = {}
+    for i in range(0, len(wanted), IN_CHUNK):
+        stmt = select(table).where(table.c.configuration_id.in_(wanted[i : i + IN_CHUNK]))
+        out.update({c.configuration_id: c for c in store.index.fetch(ConfigurationRecord, stmt)})
+    return out
+
+
+def _roots(store: DatasetStore, configs: dict[str, ConfigurationRecord]) -> dict[str, str]:
+    """The original configuration each configuration descends from."""
+    parent_config: dict[str, str] = {}
+    roots: dict[str, str] = {}
+
+    def root(cid: str) -> str:
+        seen = [cid]
+        while True:
+            config = configs.get(cid) or store.get_configuration(cid)
+            configs[cid] = config
+            if config.parent_plan_id is None:
+                break
+            if config.parent_plan_id not in parent_config:
+                parent_config[config.parent_plan_id] = store.get_plan(config.parent_plan_id).configuration_id
+            cid = parent_config[config.parent_plan_id]
+            if cid in roots:
+                cid = roots[cid]
+                break
+            seen.append(cid)
+        for s in seen:
+            roots[s] = cid
+        return cid
+
+    for cid in list(configs):
+        root(cid)
+    return roots
+
+
+def load(store: DatasetStore, scope: str) -> TrainingData:
+    """The successful plans of ``scope`` encoded for training; at least two root configurations needed."""
+    unified = is_unified(scope)
+    plans = successful_plans(store, families_of(scope))
+    if not plans:
+        raise InvalidInputError(f"no successful plans for scope {scope!r} in the dataset; generate some first")
+    configs = _configurations(store, (p.configuration_id for p in plans))
+    roots = _roots(store, configs)
+    by_config: dict[str, list[PlanRecord]] = {}
+    for p in plans:
+        by_config.setdefault(p.configuration_id, []).append(p)
+    parts: list[SequenceFeatures] = []
+    makespans: list[float] = []
+    groups: list[int] = []
+    row_roots: list[str] = []
+    config_ids = tuple(sorted(by_config))
+    families: dict[str, int] = {}
+    for g, cid in enumerate(config_ids):
+        scene: SceneConfig = configs[cid].scene_config()
+        group = by_config[cid]
+        sequences: list[Sequence] = [p.sequence_model() for p in group]
+        parts.append(encode(scene, sequences, unified))
+        makespans += [float(p.makespan or 0) for p in group]
+        groups += [g] * len(group)
+        row_roots += [roots[cid]] * len(group)
+        families[scene.family] = families.get(scene.family, 0) + len(group)
+    return TrainingData(
+        concat(parts),
+        np.asarray(makespans, dtype=np.float32),
+        np.asarray(groups, dtype=np.int64),
+        tuple(row_roots),
+        config_ids,
+        families,
+    )
+
+
+def split(data: TrainingData, seed: int, test_fraction: float = TEST_FRACTION) -> Split:
+    """80/20 by root configuration, drawn from ``seed`` (the order of roots is their hash with the seed)."""
+    roots = sorted(set(data.roots), key=lambda r: hashlib.sha256(f"{seed}:{r}".encode()).hexdigest())
+    if len(roots) < 2:
+        raise InvalidInputError(
+            f"the dataset holds plans of {len(roots)} root configuration(s); a train/test split needs at least 2"
+        )
+    n_test = min(len(roots) - 1, max(1, round(len(roots) * test_fraction)))
+    test_roots = set(roots[:n_test])
+    is_test = np.array([r in test_roots for r in data.roots])
+    return Split(
+        data.subset(np.flatnonzero(~is_test)),
+        data.subset(np.flatnonzero(is_test)),
+        tuple(r for r in roots if r not in test_roots),
+        tuple(sorted(test_roots)),
+    )

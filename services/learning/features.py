@@ -1,0 +1,137 @@
+"""The network input of a task sequence: one row per task (thesis eq. 3.2, eq. 3.3 for the unified model).
+
+Row of a task, in this column order (``N_f`` = 56; the unified model inserts the family after the object,
+``N_f*`` = 60):
+
+==========  =====  =========================================================================
+columns     width  meaning
+==========  =====  =========================================================================
+type        1      τ: 0 for ``pick``, 1 for ``handover``
+r1_0..5     6      R₁: one-hot index of the first robot in the scene's robot list
+r2_0..5     6      R₂: one-hot index of the second robot; all zero for a ``pick``
+o_0..7      8      o: one-hot index of the object in the scene's object list
+fam_*       4      γ (unified only): one-hot family in :data:`schemas.FAMILIES` order
+b1_x,y,z    3      b₁: base position of R₁ (m, world frame)
+b2_x,y,z    3      b₂: base position of R₂; zero for a ``pick``
+q1_0..5     6      θ₁: joint angles of R₁ at the start of the configuration (rad)
+q2_0..5     6      θ₂: joint angles of R₂; zero for a ``pick``
+ps_*        7      p_o^initial: object start pose, x, y, z, qw, qx, qy, qz
+pg_*        7      p_o^goal: object goal pose, same layout
+a_x,y,z     3      a_o: box size (m)
+==========  =====  =========================================================================
+
+Ids are one-hot (an index fed as a number would imply an order between robots that does not exist).
+Rows follow the sequence order and are padded with zeros to :data:`MAX_TASKS` rows; ``padding`` is True on
+padded rows (PyTorch's ``src_key_padding_mask`` convention).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from retamp.errors import InvalidInputError
+from schemas import FAMILIES, MAX_OBJECTS, MAX_ROBOTS, SceneConfig, Sequence, Task
+
+MAX_TASKS = 8
+"""Rows of the input matrix S (thesis: 8)."""
+
+
+def _names(prefix: str, n: int) -> list[str]:
+    return [f"{prefix}_{i}" for i in range(n)]
+
+
+_POSE = ("x", "y", "z", "qw", "qx", "qy", "qz")
+_HEAD = ["type", *_names("r1", MAX_ROBOTS), *_names("r2", MAX_ROBOTS), *_names("o", MAX_OBJECTS)]
+_FAMILY = [f"fam_{f}" for f in FAMILIES]
+_BODY = [
+    "b1_x", "b1_y", "b1_z", "b2_x", "b2_y", "b2_z",
+    *_names("q1", 6), *_names("q2", 6),
+    *(f"ps_{c}" for c in _POSE), *(f"pg_{c}" for c in _POSE),
+    "a_x", "a_y", "a_z",
+]
+SCENE_COLUMNS: tuple[str, ...] = (*_HEAD, *_BODY)
+"""Columns of eq. 3.2 (a scene-specific model)."""
+UNIFIED_COLUMNS: tuple[str, ...] = (*_HEAD, *_FAMILY, *_BODY)
+"""Columns of eq. 3.3 (the unified model)."""
+
+
+def columns(unified: bool) -> tuple[str, ...]:
+    return UNIFIED_COLUMNS if unified else SCENE_COLUMNS
+
+
+@dataclass(frozen=True)
+class SequenceFeatures:
+    """A batch of encoded sequences: ``x`` B×8×N_f (float32), ``padding`` B×8 (True on padded rows)."""
+
+    x: NDArray[np.float32]
+    padding: NDArray[np.bool_]
+
+    def __len__(self) -> int:
+        return int(self.x.shape[0])
+
+
+def task_row(scene: SceneConfig, task: Task, unified: bool) -> NDArray[np.float32]:
+    """One task's row (eq. 3.2, or eq. 3.3 when ``unified``)."""
+    robot_index = {r.id: i for i, r in enumerate(scene.robots)}
+    object_index = {o.id: i for i, o in enumerate(scene.objects)}
+    head = np.zeros(len(_HEAD), dtype=np.float64)
+    head[0] = 1.0 if task.type == "handover" else 0.0
+    robots = [scene.robot(r) for r in task.robots]
+    head[1 + robot_index[robots[0].id]] = 1.0
+    if len(robots) == 2:
+        head[1 + MAX_ROBOTS + robot_index[robots[1].id]] = 1.0
+    head[1 + 2 * MAX_ROBOTS + object_index[task.object]] = 1.0
+    parts: list[Iterable[float]] = [head]
+    if unified:
+        family = np.zeros(len(FAMILIES))
+        family[FAMILIES.index(scene.family)] = 1.0
+        parts.append(family)
+    second = robots[1] if len(robots) == 2 else None
+    obj = scene.object(task.object)
+    parts += [
+        robots[0].base.pos,
+        second.base.pos if second is not None else (0.0, 0.0, 0.0),
+        robots[0].start_q,
+        second.start_q if second is not None else (0.0,) * 6,
+        (*obj.start.pos, *obj.start.quat),
+        (*obj.goal.pos, *obj.goal.quat),
+        obj.size,
+    ]
+    return np.concatenate([np.asarray(p, dtype=np.float64) for p in parts]).astype(np.float32)
+
+
+def encode(scene: SceneConfig, sequences: Iterable[Sequence], unified: bool) -> SequenceFeatures:
+    """Encode sequences of one configuration; a sequence that does not fit the scene is refused."""
+    seqs = list(sequences)
+    width = len(columns(unified))
+    x = np.zeros((len(seqs), MAX_TASKS, width), dtype=np.float32)
+    padding = np.ones((len(seqs), MAX_TASKS), dtype=bool)
+    for b, seq in enumerate(seqs):
+        check_fits(scene, seq)
+        for i, task in enumerate(seq.tasks):
+            x[b, i] = task_row(scene, task, unified)
+            padding[b, i] = False
+    return SequenceFeatures(x, padding)
+
+
+def check_fits(scene: SceneConfig, sequence: Sequence) -> None:
+    """Raise :class:`InvalidInputError` naming what does not fit: unknown ids or too many tasks."""
+    if len(sequence.tasks) > MAX_TASKS:
+        raise InvalidInputError(f"a sequence has {len(sequence.tasks)} tasks; the model takes at most {MAX_TASKS}")
+    if len(scene.robots) > MAX_ROBOTS or len(scene.objects) > MAX_OBJECTS:
+        raise InvalidInputError(f"the model takes at most {MAX_ROBOTS} robots and {MAX_OBJECTS} objects")
+    try:
+        sequence.check_fits(scene)
+    except ValueError as exc:
+        raise InvalidInputError(str(exc)) from None
+
+
+def concat(parts: Iterable[SequenceFeatures]) -> SequenceFeatures:
+    items = list(parts)
+    if not items:
+        raise InvalidInputError("no sequences to encode")
+    return SequenceFeatures(np.concatenate([p.x for p in items]), np.concatenate([p.padding for p in items]))

@@ -1,0 +1,81 @@
+"""The makespan network (thesis §3.2.1, Fig. 3.6): tokenizer → Transformer encoder → regression head.
+
+Beyond the figure: the feature standardisation (mean and std of the training rows) and the target scale
+Y_max are buffers, so one state dict is all a loaded model needs; and a learned position embedding is added
+to the tokens, since a sequence's order is its priority and an encoder without positions cannot see it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from services.learning.features import MAX_TASKS
+
+
+@dataclass(frozen=True)
+class Architecture:
+    """The shape of a network; stored with the model so its weights can be loaded again."""
+
+    n_features: int
+    d_model: int = 128
+    heads: int = 4
+    layers: int = 2
+    feedforward: int = 256
+    head_hidden: int = 64
+    dropout: float = 0.1
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Architecture:
+        return cls(**data)
+
+
+class MakespanNet(nn.Module):
+    """Predicts the scaled makespan y ∈ (−1, 1) of a padded batch of task sequences."""
+
+    feature_mean: Tensor
+    feature_std: Tensor
+    y_max: Tensor
+
+    def __init__(self, arch: Architecture) -> None:
+        super().__init__()
+        self.arch = arch
+        self.register_buffer("feature_mean", torch.zeros(arch.n_features))
+        self.register_buffer("feature_std", torch.ones(arch.n_features))
+        self.register_buffer("y_max", torch.tensor(1.0))
+        self.tokenizer = nn.Sequential(nn.Linear(arch.n_features, arch.d_model), nn.LayerNorm(arch.d_model))
+        self.position = nn.Parameter(torch.zeros(MAX_TASKS, arch.d_model))
+        layer = nn.TransformerEncoderLayer(
+            arch.d_model, arch.heads, arch.feedforward, arch.dropout, batch_first=True
+        )
+        self.encoder = nn.TransformerEncoder(layer, arch.layers, enable_nested_tensor=False)
+        self.head = nn.Sequential(
+            nn.Linear(arch.d_model, arch.head_hidden),
+            nn.ReLU(),
+            nn.Linear(arch.head_hidden, arch.head_hidden),
+            nn.ReLU(),
+            nn.Linear(arch.head_hidden, 1),
+            nn.Tanh(),
+        )
+
+    def set_normalisation(self, mean: Tensor, std: Tensor, y_max: float) -> None:
+        """Standardise features by the training rows; a column constant there (std 0) is only centred."""
+        self.feature_mean.copy_(mean)
+        self.feature_std.copy_(torch.where(std > 1e-6, std, torch.ones_like(std)))
+        self.y_max.fill_(y_max)
+
+    def forward(self, x: Tensor, padding: Tensor) -> Tensor:
+        """``x`` B×8×N_f, ``padding`` B×8 (True on padded rows) → B outputs in (−1, 1)."""
+        valid = (~padding).unsqueeze(-1).to(x.dtype)
+        z = (x - self.feature_mean) / self.feature_std * valid
+        tokens = self.tokenizer(z) + self.position
+        encoded = self.encoder(tokens, src_key_padding_mask=padding)
+        pooled = (encoded * valid).sum(dim=1) / valid.sum(dim=1).clamp(min=1.0)
+        out: Tensor = self.head(pooled).squeeze(-1)
+        return out

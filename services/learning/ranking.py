@@ -1,0 +1,128 @@
+"""Ranking candidate sequences of a configuration by predicted makespan, with the scope's active model.
+
+Loaded networks are cached per model version (a version's weights never change), so only the first request
+after a model swap pays the load; every candidate of a request goes through one batched forward pass.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from retamp.errors import InvalidInputError
+from schemas import SceneConfig, Sequence
+from schemas.records import ModelRecord
+from services.dataset.store import DatasetStore
+from services.learning import registry
+from services.learning.candidates import check_covers, sample_candidates, sequence_space
+from services.learning.features import check_fits, encode
+from services.learning.model import MakespanNet
+from services.learning.scopes import UNIFIED, check_scope, is_unified
+from services.learning.targets import unscale
+
+CACHED_MODELS = 4
+DEFAULT_CANDIDATES = 100
+
+
+@dataclass(frozen=True)
+class RankedSequence:
+    sequence: Sequence
+    predicted_makespan: float
+    """Predicted makespan in time steps (eq. 3.6)."""
+
+
+@dataclass(frozen=True)
+class Ranking:
+    model_version: str
+    scope: str
+    configuration_id: str
+    ranked: list[RankedSequence]
+    enumerated: bool
+    """True when the candidates were drawn from the configuration's sequence space, not given."""
+    space_size: int | None = None
+
+
+def resolve_scope(scene: SceneConfig, scope: str | None) -> str:
+    """The scope to rank with: the configuration's family by default; a family scope must match it."""
+    if scope is None:
+        return scene.family
+    check_scope(scope)
+    if scope not in (UNIFIED, scene.family):
+        raise InvalidInputError(
+            f"scope {scope!r} does not fit a {scene.family!r} configuration; use {scene.family!r} or {UNIFIED!r}"
+        )
+    return scope
+
+
+class Ranker:
+    """Ranks with the models of one store; safe to share between threads."""
+
+    def __init__(self, store: DatasetStore, threads: int = 1) -> None:
+        self.store = store
+        self.threads = threads
+        self._nets: OrderedDict[str, MakespanNet] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def net(self, record: ModelRecord) -> MakespanNet:
+        with self._lock:
+            if record.version in self._nets:
+                self._nets.move_to_end(record.version)
+                return self._nets[record.version]
+        net = registry.load(self.store, record)
+        with self._lock:
+            self._nets[record.version] = net
+            while len(self._nets) > CACHED_MODELS:
+                self._nets.popitem(last=False)
+        return net
+
+    def predict(self, record: ModelRecord, scene: SceneConfig, sequences: list[Sequence]) -> np.ndarray:
+        """Predicted makespans (steps) of ``sequences`` in one forward pass."""
+        net = self.net(record)
+        features = encode(scene, sequences, is_unified(record.scope))
+        if torch.get_num_threads() != self.threads:
+            torch.set_num_threads(self.threads)
+        with torch.inference_mode():
+            y = net(torch.from_numpy(features.x), torch.from_numpy(features.padding))
+            Y = unscale(y, net.y_max)
+        out: np.ndarray = Y.numpy().astype(np.float64)
+        return out
+
+    def rank(
+        self,
+        scene: SceneConfig,
+        sequences: list[Sequence] | None = None,
+        scope: str | None = None,
+        candidates: int = DEFAULT_CANDIDATES,
+        version: str | None = None,
+        seed: int = 0,
+    ) -> Ranking:
+        """``sequences`` (or up to ``candidates`` drawn from the configuration) ordered by predicted makespan.
+
+        ``version`` picks a registered model; by default the scope's active one.
+        """
+        scope = resolve_scope(scene, scope)
+        record = registry.get(self.store, version) if version is not None else registry.active(self.store, scope)
+        if version is not None and record.scope != scope:
+            raise InvalidInputError(f"model {version} has scope {record.scope!r}, not {scope!r}")
+        enumerated = sequences is None
+        space_size = None
+        if sequences is None:
+            space = sequence_space(scene)
+            space_size = space.count()
+            sequences = sample_candidates(space, candidates, seed)
+        elif not sequences:
+            raise InvalidInputError("sequences is empty; give at least one, or leave it out to rank drawn candidates")
+        for i, seq in enumerate(sequences):
+            try:
+                check_fits(scene, seq)
+                check_covers(scene, seq)
+            except InvalidInputError as exc:
+                raise InvalidInputError(f"sequence {i} does not fit the configuration: {exc}") from None
+        predicted = self.predict(record, scene, sequences)
+        order = np.argsort(predicted, kind="stable")
+        ranked = [RankedSequence(sequences[i], float(predicted[i])) for i in order]
+        return Ranking(record.version, scope, scene.content_hash(), ranked, enumerated, space_size)

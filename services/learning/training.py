@@ -1,0 +1,205 @@
+"""Fitting the makespan network (thesis §3.2.3, Table 4.1): RAdam, linear schedule, per-step loss logs.
+
+Batches are drawn configuration by configuration (configurations shuffled, their plans kept together, then
+cut into batches), so the pairwise objective sees pairs of one configuration in every batch. Everything is
+seeded and runs on a fixed number of CPU threads, so a run is repeatable.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from retamp.errors import InvalidInputError
+from services.learning.dataset import Split, TrainingData
+from services.learning.features import columns
+from services.learning.model import Architecture, MakespanNet
+from services.learning.rank_metrics import kendall, spearman
+from services.learning.scopes import is_unified
+from services.learning.targets import (
+    OBJECTIVES,
+    avg_normalized,
+    avg_scaled,
+    mse,
+    objective_loss,
+    scale,
+    unscale,
+    y_max_for,
+)
+
+DEFAULT_THREADS = 1
+"""More threads than free cores makes PyTorch spin: on a shared 2-core machine 2 threads ran 18× slower."""
+
+
+@dataclass(frozen=True)
+class TrainParams:
+    """How to train; defaults follow thesis Table 4.1 except the batch size (5 there)."""
+
+    scope: str
+    epochs: int = 30
+    batch_size: int = 32
+    lr: float = 1e-3
+    objective: str = "mse"
+    seed: int = 0
+    evals_per_epoch: int = 5
+    threads: int = DEFAULT_THREADS
+    d_model: int = 128
+    layers: int = 2
+    heads: int = 4
+
+    def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise InvalidInputError(f"unknown objective {self.objective!r}; known: {', '.join(OBJECTIVES)}")
+        limits = {"epochs": (1, 10_000), "batch_size": (2, 4096), "evals_per_epoch": (1, 100), "threads": (1, 64),
+                  "layers": (1, 12), "heads": (1, 16)}
+        for name, (lo, hi) in limits.items():
+            value = getattr(self, name)
+            if not lo <= value <= hi:
+                raise InvalidInputError(f"{name} is {value}; allowed range is [{lo}, {hi}]")
+        if not 0.0 < self.lr <= 1.0:
+            raise InvalidInputError(f"lr is {self.lr}; allowed range is (0, 1]")
+        if self.d_model % self.heads:
+            raise InvalidInputError(f"d_model {self.d_model} is not a multiple of heads {self.heads}")
+
+
+@dataclass(frozen=True)
+class StepLog:
+    """One logged step: ``split`` is ``train`` (the batch just fitted) or ``test`` (the whole test set)."""
+
+    step: int
+    epoch: int
+    split: str
+    mse: float
+    avg_scaled: float
+    avg_normalized: float
+    lr: float
+
+
+@dataclass
+class TrainResult:
+    net: MakespanNet
+    architecture: Architecture
+    log: list[StepLog]
+    metrics: dict[str, Any]
+    params: TrainParams
+    wall_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+ProgressFn = Callable[[int, int, dict[str, float]], None]
+"""Called after every step with (step, total steps, latest losses)."""
+
+
+def _tensors(data: TrainingData) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    return (
+        torch.from_numpy(data.features.x),
+        torch.from_numpy(data.features.padding),
+        torch.from_numpy(data.makespans),
+        torch.from_numpy(data.groups),
+    )
+
+
+def _batches(groups: np.ndarray, batch_size: int, rng: np.random.Generator) -> list[np.ndarray]:
+    order = rng.permutation(np.unique(groups))
+    rows = np.concatenate([rng.permutation(np.flatnonzero(groups == g)) for g in order])
+    return [rows[i : i + batch_size] for i in range(0, len(rows), batch_size)]
+
+
+def evaluate(net: MakespanNet, data: TrainingData) -> dict[str, float]:
+    """Losses of eq. 3.4, 3.7, 3.8 over ``data``, and the median per-configuration Spearman ρ / Kendall τ."""
+    x, padding, Y, _ = _tensors(data)
+    net.eval()
+    with torch.no_grad():
+        y_hat = net(x, padding)
+    y_max = net.y_max
+    y = scale(Y, y_max)
+    out = {
+        "mse": float(mse(y_hat, y)),
+        "avg_scaled": float(avg_scaled(y_hat, y, y_max)),
+        "avg_normalized": float(avg_normalized(y_hat, y)),
+    }
+    predicted = unscale(y_hat, y_max).numpy()
+    rhos, taus = [], []
+    for g in np.unique(data.groups):
+        rows = np.flatnonzero(data.groups == g)
+        if len(rows) >= 3:
+            rhos.append(spearman(predicted[rows], data.makespans[rows]))
+            taus.append(kendall(predicted[rows], data.makespans[rows]))
+    rhos = [r for r in rhos if not math.isnan(r)]
+    taus = [t for t in taus if not math.isnan(t)]
+    out["median_spearman"] = float(np.median(rhos)) if rhos else math.nan
+    out["median_kendall"] = float(np.median(taus)) if taus else math.nan
+    out["ranked_configurations"] = float(len(rhos))
+    return out
+
+
+def train(split: Split, params: TrainParams, progress: ProgressFn | None = None) -> TrainResult:
+    """Fit a network on ``split.train``; log every step, and the test set ``evals_per_epoch`` times an epoch."""
+    started = time.perf_counter()
+    torch.set_num_threads(params.threads)
+    torch.manual_seed(params.seed)
+    rng = np.random.default_rng(params.seed)
+    width = len(columns(is_unified(params.scope)))
+    if split.train.features.x.shape[-1] != width:
+        raise InvalidInputError(f"features have {split.train.features.x.shape[-1]} columns; scope needs {width}")
+    arch = Architecture(n_features=width, d_model=params.d_model, heads=params.heads, layers=params.layers,
+                        feedforward=2 * params.d_model)
+    net = MakespanNet(arch)
+    x, padding, Y, groups = _tensors(split.train)
+    valid_rows = x[~padding]
+    y_max = y_max_for(Y)
+    net.set_normalisation(valid_rows.mean(dim=0), valid_rows.std(dim=0, correction=0), y_max)
+    y = scale(Y, y_max)
+    optimizer = torch.optim.RAdam(net.parameters(), lr=params.lr)
+    steps_per_epoch = math.ceil(len(Y) / params.batch_size)
+    total = steps_per_epoch * params.epochs
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: max(0.0, 1.0 - s / total))
+    eval_every = max(1, steps_per_epoch // params.evals_per_epoch)
+    initial = evaluate(net, split.test)
+    log: list[StepLog] = [StepLog(0, 0, "test", initial["mse"], initial["avg_scaled"], initial["avg_normalized"],
+                                  params.lr)]
+    step = 0
+    for epoch in range(params.epochs):
+        for rows_np in _batches(split.train.groups, params.batch_size, rng):
+            rows = torch.from_numpy(rows_np)
+            net.train()
+            y_hat = net(x[rows], padding[rows])
+            loss = objective_loss(params.objective, y_hat, y[rows], groups[rows], y_max)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            lr = float(scheduler.get_last_lr()[0])
+            scheduler.step()
+            step += 1
+            with torch.no_grad():
+                batch = {
+                    "mse": float(mse(y_hat, y[rows])),
+                    "avg_scaled": float(avg_scaled(y_hat, y[rows], y_max)),
+                    "avg_normalized": float(avg_normalized(y_hat, y[rows])),
+                }
+            log.append(StepLog(step, epoch, "train", lr=lr, **batch))
+            if step % eval_every == 0 or step == total:
+                test = evaluate(net, split.test)
+                log.append(StepLog(step, epoch, "test", test["mse"], test["avg_scaled"], test["avg_normalized"], lr))
+            if progress is not None:
+                progress(step, total, batch)
+    net.eval()
+    metrics = {
+        "train": evaluate(net, split.train),
+        "test": evaluate(net, split.test),
+        "initial_test": initial,
+        "steps": step,
+        "y_max": y_max,
+        "objective": params.objective,
+    }
+    return TrainResult(net, arch, log, metrics, params, time.perf_counter() - started)
+
+
+def params_dict(params: TrainParams) -> dict[str, Any]:
+    return asdict(params)

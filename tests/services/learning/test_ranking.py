@@ -1,0 +1,52 @@
+"""Ranking with the active model: deterministic, batched, and clear about what does not fit."""
+
+from __future__ import annotations
+
+import pytest
+
+from retamp.errors import InvalidInputError, UnknownNameError
+from schemas import Sequence, Task
+from schemas.records import ConfigurationRecord, ModelRecord
+from services.dataset.store import DatasetStore
+from services.learning.errors import NoActiveModelError
+from services.learning.ranking import Ranker
+from tests.services.learning import factory
+
+
+def test_ranking_is_deterministic_for_a_fixed_model(
+    store: DatasetStore, configs: list[ConfigurationRecord], model: ModelRecord
+) -> None:
+    scene = configs[0].scene_config()
+    seqs = factory.sequences(("r0", "r1"), ("b0", "b1"))
+    a = Ranker(store).rank(scene, seqs)
+    b = Ranker(store).rank(scene, list(reversed(seqs)))
+    assert a.model_version == model.version
+    assert len(a.ranked) == len(seqs)
+    predicted = [r.predicted_makespan for r in a.ranked]
+    assert predicted == sorted(predicted)
+    by_seq_a = {r.sequence: r.predicted_makespan for r in a.ranked}
+    by_seq_b = {r.sequence: r.predicted_makespan for r in b.ranked}
+    assert by_seq_a == pytest.approx(by_seq_b, abs=1e-3)
+    again = Ranker(store).rank(scene, seqs)
+    assert [r.predicted_makespan for r in again.ranked] == predicted
+
+
+def test_errors_name_what_is_wrong(store: DatasetStore, configs: list[ConfigurationRecord], model: ModelRecord) -> None:
+    scene = configs[0].scene_config()
+    ranker = Ranker(store)
+    with pytest.raises(UnknownNameError, match="known: conveyor, husky, random, shelf, unified"):
+        ranker.rank(scene, None, scope="kitchen")
+    with pytest.raises(NoActiveModelError, match="'unified'"):
+        ranker.rank(scene, factory.sequences(("r0", "r1"), ("b0", "b1"))[:2], scope="unified")
+    with pytest.raises(InvalidInputError, match="does not fit a 'conveyor' configuration"):
+        ranker.rank(scene, None, scope="husky")
+    unknown_robot = Sequence(tasks=(Task(type="pick", robots=("r9",), object="b0"),
+                                    Task(type="pick", robots=("r0",), object="b1")))
+    with pytest.raises(InvalidInputError, match=r"sequence 0 does not fit .*robot 'r9'"):
+        ranker.rank(scene, [unknown_robot])
+    one_box = Sequence(tasks=(Task(type="pick", robots=("r0",), object="b0"),))
+    good = factory.sequences(("r0", "r1"), ("b0", "b1"))[0]
+    with pytest.raises(InvalidInputError, match=r"sequence 1 does not fit .*still to move are \['b0', 'b1'\]"):
+        ranker.rank(scene, [good, one_box])
+    with pytest.raises(InvalidInputError, match="sequences is empty"):
+        ranker.rank(scene, [])
