@@ -36,20 +36,13 @@ from services.planning.tracks import PlanState, Track
 from services.planning.validation import ValidationReport, validate
 from services.planning.world_state import ObjectTimeline, ee_poses7, initial_holdings
 from services.scenes.feasibility import grasp_poses
+from services.scenes.grasping import Candidate, grasp_candidates
 
 Array = NDArray[np.float64]
 MotionPlanner = Callable[[MotionQuery], "Array | None"]
 
 APPROACH = 0.10
 """Distance (m) a robot backs off along its tool axis after handing an object over."""
-APPROACHES = (0.10, 0.06, 0.03)
-"""Distances (m) of the pre-grasp and pre-place poses from the grasp and place poses along the EE axis,
-the largest collision-free one first."""
-SLIDE_OUT = 0.10
-SLIDE_LIFT = 0.015
-"""The sliding approach: this far (m) towards the robot, this far (m) up."""
-MAX_APPROACH_JOINT_MOVE = 0.8
-"""An approach configuration more than this (rad, any joint) from its grasp one is on another IK branch."""
 PLACE_CLEARANCE = 0.003
 """A box is set down this far (m) above its goal and released; it settles onto its support."""
 MAX_WAIT = 150
@@ -68,15 +61,6 @@ class TaskPlanningError(RetampError):
 
 class BudgetSpentError(TaskPlanningError):
     """The search's compute budget ran out while this sequence was being planned."""
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """A grasp or place configuration with its approach configuration above it."""
-
-    q_above: Array
-    q_at: Array
-    T_ee: Array
 
 
 @dataclass
@@ -586,36 +570,18 @@ class TaskPlanner:
         turned[:3, :3] = T[:3, :3] @ rot_z(np.pi)
         return [T, turned]
 
-    def _approach_offsets(self, r: int, T_ee: Array) -> list[Array]:
-        """Where the approach pose may lie relative to a grasp or place pose, in order of preference: backed
-        off along the tool axis (:data:`APPROACHES`), else slid out towards the robot's base just above the
-        support (the way out of a shelf)."""
-        out = [-T_ee[:3, 2] * back for back in APPROACHES]
-        towards = np.asarray(self.scene.robots[r].base.pos) - T_ee[:3, 3]
-        towards[2] = 0.0
-        norm = float(np.linalg.norm(towards))
-        if norm > 1e-6:
-            out.append(towards / norm * SLIDE_OUT + np.array([0.0, 0.0, SLIDE_LIFT]))
-        return out
-
     def _ik_pairs(self, r: int, T_ee: Array, held: int, ignore: int, rel: Array | None) -> list[Candidate]:
-        """Collision-free IK solutions at ``T_ee``, each with the first collision-free approach configuration
-        of :meth:`_approach_offsets` on the same IK branch."""
-        robot = self.scene.robots[r]
-        out: list[Candidate] = []
-        for q_at in ik_ee_world(robot, T_ee):
-            if not self.exact.free(r, q_at, 0.0, held, ignore, held != NOT_HELD, rel, alone=True):
-                continue
-            for offset in self._approach_offsets(r, T_ee):
-                T_above = T_ee.copy()
-                T_above[:3, 3] += offset
-                q_above = nearest(ik_ee_world(robot, T_above), q_at)
-                if q_above is None or float(np.max(np.abs(q_above - q_at))) > MAX_APPROACH_JOINT_MOVE:
-                    continue
-                if all(c.free(r, q_above, 0.0, held, NOT_HELD, False, rel, alone=True) for c in self._checkers()):
-                    out.append(Candidate(q_above=q_above, q_at=q_at, T_ee=T_ee))
-                    break
-        return out
+        """Collision-free IK solutions at ``T_ee``, each with its collision-free approach configuration
+        (:func:`services.scenes.grasping.grasp_candidates`, the criterion the scene sampler checks too); the
+        approach must be free on both checkers."""
+
+        def free_at(q: Array) -> bool:
+            return self.exact.free(r, q, 0.0, held, ignore, held != NOT_HELD, rel, alone=True)
+
+        def free_above(q: Array) -> bool:
+            return all(c.free(r, q, 0.0, held, NOT_HELD, False, rel, alone=True) for c in self._checkers())
+
+        return grasp_candidates(self.scene.robots[r], T_ee, free_at, free_above)
 
     def _assemble(self, sequence: Sequence, state: PlanState) -> PlannedSequence:
         makespan = state.horizon()

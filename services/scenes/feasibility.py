@@ -12,8 +12,11 @@
 3. *Held boxes*: a box with ``held_by`` sits where its holder's EE frame at ``start_q`` and its
    ``grasp`` put it.
 4. *Reachability*: every start (of a box not held) and every goal has a top-down grasp
-   (:func:`grasp_poses`) with an IK solution of some robot that is collision-free, the other robots at
-   their start and the grasped box excluded from the check with the grasping robot's tool.
+   (:func:`grasp_poses`) of some robot that the planner can use
+   (:func:`services.scenes.grasping.grasp_candidates`): an IK solution that is collision-free, the other
+   robots at their start and the grasped box excluded from the check with the grasping robot's tool, and
+   on its IK branch an approach configuration that is collision-free; both kept
+   :data:`REACH_CLEARANCE` from everything, as the planner keeps them.
 
 Reasons name the object, the pose with its coordinates and the robots tried.
 """
@@ -31,8 +34,9 @@ from pydantic import BaseModel, ConfigDict
 
 from retamp.errors import UnknownNameError
 from schemas import ObjectConfig, Pose, RobotConfig, SceneConfig
-from services.kinematics import TOOL_OFFSET, ee_world, ik_ee_world, pose_error, pose_matrix, quat_to_matrix
+from services.kinematics import TOOL_OFFSET, ee_world, pose_error, pose_matrix, quat_to_matrix
 from services.scenes.builder import FINGER_AXIS, arm_joints, build, initial_data, object_joint
+from services.scenes.grasping import grasp_candidates
 
 PENETRATION_TOL = 1e-3
 """Deepest allowed penetration (m) of a box into a box, an obstacle or the floor."""
@@ -53,6 +57,9 @@ FLOOR_CLEARANCE = 0.005
 MAX_REACH = 1.35
 """No UR5e EE point lies farther than this (m) from the shoulder, whatever the tool: IK is skipped."""
 SHOULDER_HEIGHT = 0.163
+REACH_CLEARANCE = 0.002
+"""Gap (m) a grasp and its approach configuration keep from everything they must not touch: the planner's
+clearance, so that a reachable box is one the planner can grasp."""
 _CLOSING = int(np.argmax(np.abs(FINGER_AXIS)))
 """Index (0 x, 1 y) of the EE axis along which the gripper closes."""
 assert _CLOSING in (0, 1), "the fingers must close across the EE z axis"
@@ -122,7 +129,8 @@ def check(scene: SceneConfig, model: mujoco.MjModel | None = None) -> Feasibilit
         "workspace: every start and goal centre inside the workspace bounds (the walls)",
         f"supports: every box not held rests on the floor or a support obstacle at start and goal "
         f"(gap ≤ {REST_TOL * 1e3:.0f} mm, centre over the support)",
-        "reachability: a top-down grasp with a collision-free IK solution of some robot at every start and goal",
+        "reachability: a top-down grasp with a collision-free IK solution and approach of some robot at every "
+        f"start and goal (clearance {REACH_CLEARANCE * 1e3:.0f} mm)",
     ]
     both: tuple[Which, ...] = ("start", "goal")
     for obj in scene.objects:
@@ -156,7 +164,8 @@ def check(scene: SceneConfig, model: mujoco.MjModel | None = None) -> Feasibilit
 def reachable_robots(
     scene: SceneConfig, object_id: str, which: Which, model: mujoco.MjModel | None = None
 ) -> list[str]:
-    """Ids of the robots with a collision-free top-down grasp of the object at its start or goal."""
+    """Ids of the robots with a top-down grasp of the object at its start or goal that the planner can use
+    (collision-free, with a collision-free approach)."""
     obj = scene.object(object_id)
     found = set(_World(scene, model).reach(obj, which, first_only=False).robots)
     return [r.id for r in scene.robots if r.id in found]
@@ -248,6 +257,7 @@ class _Reach:
     out_of_reach: list[str]
     colliding: dict[str, set[str]]
     no_grasp: list[str]
+    no_approach: list[str]
 
     def summary(self) -> str:
         parts = []
@@ -258,6 +268,8 @@ class _Reach:
             )
         if self.out_of_reach:
             parts.append(f"no IK solution for {', '.join(self.out_of_reach)}")
+        if self.no_approach:
+            parts.append(f"no collision-free approach above a free grasp for {', '.join(self.no_approach)}")
         for rid, hits in self.colliding.items():
             parts.append(f"{rid}: every IK solution collides, e.g. with {', '.join(sorted(hits)[:3])}")
         return "; ".join(parts) or "no robot tried"
@@ -367,12 +379,23 @@ class _World:
     def reach(self, obj: ObjectConfig, which: Which, first_only: bool) -> _Reach:
         """Robots with a collision-free top-down grasp of ``obj`` at its start or goal."""
         pose = _pose(obj, which)
-        target = np.asarray(pose.pos)
-        grasps: dict[str, list[np.ndarray]] = {}
-        result = _Reach([], [], {}, [])
+        result = _Reach([], [], {}, [], [])
         self._set("start", "start")
         self._put(obj, pose)
         box = f"object {obj.id!r}"
+        margins = self.model.geom_margin.copy()
+        self.model.geom_margin[:] = REACH_CLEARANCE
+        try:
+            self._reach_robots(obj, pose, result, box, first_only)
+        finally:
+            self.model.geom_margin[:] = margins
+            self._set("start", "start")
+        return result
+
+    def _reach_robots(self, obj: ObjectConfig, pose: Pose, result: _Reach, box: str, first_only: bool) -> None:
+        """Fill ``result`` with the robots that reach ``obj`` at ``pose`` (it is put there already)."""
+        target = np.asarray(pose.pos)
+        grasps: dict[str, list[np.ndarray]] = {}
         for robot in sorted(self.scene.robots, key=lambda r: _shoulder_distance(r, target)):
             if _shoulder_distance(robot, target) > MAX_REACH:
                 result.out_of_reach.append(robot.id)
@@ -385,42 +408,65 @@ class _World:
             hits = self._try(robot, grasps[robot.end_effector], box)
             if hits is None:
                 result.out_of_reach.append(robot.id)
+            elif hits == {_NO_APPROACH}:
+                result.no_approach.append(robot.id)
             elif hits:
-                result.colliding[robot.id] = hits
+                result.colliding[robot.id] = hits - {_NO_APPROACH}
             else:
                 result.robots.append(robot.id)
                 if first_only:
                     break
-        self._set("start", "start")
-        return result
 
     def _try(self, robot: RobotConfig, grasps: list[np.ndarray], box: str) -> set[str] | None:
-        """``set()`` when some IK solution is collision-free, what it hits otherwise, None without IK.
+        """``set()`` when some grasp has a candidate the planner would use, what the IK solutions hit
+        otherwise (:data:`_NO_APPROACH` for a free one without a free approach), None without IK.
 
-        Contacts between the robot's tool (the wrist-3 subtree) and the grasped ``box`` do not count.
+        As the planner does, candidates (:func:`grasp_candidates`) are found against the scene without the
+        other robots (they move), and one of them must then be free with the other robots at their start
+        (where idle robots wait). Contacts between the robot's tool (the wrist-3 subtree) and the grasped
+        ``box`` do not count at the grasp; at the approach nothing may be touched.
         """
         adr = self.arm_qpos[robot.id]
         me = self.scene.robots.index(robot)
         hits: set[str] = set()
         solved = False
+        free_grasp = False
+
+        def free(q: np.ndarray, excused: str | None, alone: bool) -> bool:
+            nonlocal solved
+            solved = True
+            self.data.qpos[adr] = q
+            found = self._robot_hits(me, excused, alone)
+            hits.update(found)
+            return not found
+
+        def at(q: np.ndarray) -> bool:
+            nonlocal free_grasp
+            ok = free(q, box, True)
+            free_grasp = free_grasp or ok
+            return ok
+
         try:
             for T in grasps:
-                for q in ik_ee_world(robot, T):
-                    solved = True
-                    self.data.qpos[adr] = q
-                    found = self._robot_hits(me, box)
-                    if not found:
+                for c in grasp_candidates(robot, T, at, lambda q: free(q, None, True)):
+                    if free(c.q_at, box, False) and free(c.q_above, None, False):
                         return set()
-                    hits |= found
+            if free_grasp and not hits:
+                hits.add(_NO_APPROACH)
         finally:
             self.data.qpos[adr] = self.qpos_start[adr]
         return hits if solved else None
 
-    def _robot_hits(self, me: int, box: str) -> set[str]:
-        """What robot ``me`` touches in the current configuration, tool contacts with ``box`` aside."""
-        g1, g2, _ = self._collide()
+    def _robot_hits(self, me: int, box: str | None, alone: bool = False) -> set[str]:
+        """What robot ``me`` comes closer than :data:`REACH_CLEARANCE` to in the current configuration, tool
+        contacts with ``box`` aside, other robots aside when ``alone`` (the model's margins must be at least
+        that clearance)."""
+        g1, g2, dist = self._collide()
         mine_1, mine_2 = self.robot_of[g1] == me, self.robot_of[g2] == me
-        involved = mine_1 | mine_2
+        involved = (mine_1 | mine_2) & (dist < REACH_CLEARANCE)
+        if alone:
+            others = np.where(mine_1, self.robot_of[g2], self.robot_of[g1])
+            involved &= (others < 0) | (others == me)
         found: set[str] = set()
         for a, b, first in zip(g1[involved], g2[involved], mine_1[involved], strict=True):
             own, other = (a, b) if first else (b, a)
@@ -428,6 +474,10 @@ class _World:
                 continue
             found.add("itself" if self.robot_of[other] == me else self.label[other])
         return found
+
+
+_NO_APPROACH = "no approach"
+"""What :meth:`_World._try` records for a collision-free grasp without a collision-free approach."""
 
 
 def _robot_id(label: str) -> str:
