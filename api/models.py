@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Generic, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, model_validator
 
 from schemas import SceneConfig
 from schemas.records import HEX64, JobRecord, JobState
@@ -22,9 +22,9 @@ class SampleRequest(Strict):
     """Sample a feasible scene of a family from a seed."""
 
     family: Family
-    seed: int = Field(ge=0, lt=2**63)
-    robots: int | None = Field(default=None, ge=1, le=MAX_ROBOTS)
-    objects: int | None = Field(default=None, ge=1, le=MAX_OBJECTS)
+    seed: StrictInt = Field(ge=0, lt=2**63)
+    robots: StrictInt | None = Field(default=None, ge=1, le=MAX_ROBOTS)
+    objects: StrictInt | None = Field(default=None, ge=1, le=MAX_OBJECTS)
 
 
 class SceneCreated(BaseModel):
@@ -43,13 +43,13 @@ class JobRequest(Strict):
     scene_id: str | None = Field(default=None, pattern=HEX64)
     scene: SceneConfig | None = None
     family: Family | None = None
-    configs: int = Field(default=1, ge=1, le=10_000)
-    robots: int | None = Field(default=None, ge=1, le=MAX_ROBOTS)
-    objects: int | None = Field(default=None, ge=1, le=MAX_OBJECTS)
-    drops: int = Field(default=1, ge=0, le=1000)
-    plans: int = Field(default=10, ge=1, le=1000)
-    depth: int = Field(default=1, ge=0, le=5)
-    seed: int = Field(default=0, ge=0, lt=2**63)
+    configs: StrictInt = Field(default=1, ge=1, le=10_000)
+    robots: StrictInt | None = Field(default=None, ge=1, le=MAX_ROBOTS)
+    objects: StrictInt | None = Field(default=None, ge=1, le=MAX_OBJECTS)
+    drops: StrictInt = Field(default=1, ge=0, le=1000)
+    plans: StrictInt = Field(default=10, ge=1, le=1000)
+    depth: StrictInt = Field(default=1, ge=0, le=5)
+    seed: StrictInt = Field(default=0, ge=0, lt=2**63)
     budget_s: float = Field(default=10.0, gt=0.0, le=3600.0, description="search budget per configuration (s)")
 
     @model_validator(mode="after")

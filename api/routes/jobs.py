@@ -12,6 +12,7 @@ from fastapi import APIRouter, HTTPException, Path, Query, Response
 
 from api.deps import DispatcherDep, StoreDep, TokenDep
 from api.models import JobOut, JobRequest, Page
+from api.routes.scenes import checked
 from schemas.records import JobRecord, JobState
 from services.dataset import jobs
 from services.dataset.store import DatasetStore
@@ -28,12 +29,17 @@ def _params(request: JobRequest, store: DatasetStore) -> GenerateParams:
         "budget_s": request.budget_s,
     }
     if request.family is not None:
+        from services.scenes.registry import get_family
+        from services.scenes.sampling import configure
+
+        counts = {k: v for k, v in (("robots", request.robots), ("objects", request.objects)) if v is not None}
+        configure(get_family(request.family), **counts)  # refuses counts outside the family's limits
         return GenerateParams(family=request.family, configs=request.configs, robots=request.robots,
                               objects=request.objects, **common)
     if request.scene is not None:
         from schemas.records import ConfigurationRecord
 
-        record = ConfigurationRecord.from_scene(request.scene)
+        record = ConfigurationRecord.from_scene(checked(request.scene))
         store.write_unit([record], [])
     else:
         assert request.scene_id is not None

@@ -23,17 +23,23 @@ SCENE_BODY = Body(
 )
 
 
+def checked(scene: SceneConfig) -> SceneConfig:
+    """``scene`` when it is feasible; refused with every reason otherwise."""
+    from services.scenes.feasibility import check
+
+    report = check(scene)
+    if not report.ok:
+        raise InfeasibleSceneError(report.reasons)
+    return scene
+
+
 @router.post("/scenes", status_code=201, dependencies=[TokenDep], response_model=SceneCreated)
 def create_scene(payload: Annotated[dict[str, Any], SCENE_BODY], store: StoreDep, response: Response) -> SceneCreated:
     """Store a feasible configuration; an inline scene is checked first and refused with its reasons."""
-    from services.scenes.feasibility import check
     from services.scenes.sampling import sample
 
     if isinstance(payload.get("robots"), list) or isinstance(payload.get("objects"), list):
-        scene = SceneConfig.model_validate(payload)
-        report = check(scene)
-        if not report.ok:
-            raise InfeasibleSceneError(report.reasons)
+        scene = checked(SceneConfig.model_validate(payload))
     else:
         try:
             request = SampleRequest.model_validate(payload)

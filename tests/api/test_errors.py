@@ -31,6 +31,8 @@ def _detail(r: object) -> str:
         ('{"family": "husky", "seed": 1, "colour": "red"}', "colour"),
         ('{"robots": [], "objects": []}', "robots"),
         ('{"seed": 1}', "family: Field required"),
+        ('{"family": "husky", "seed": true}', "seed: Input should be a valid integer"),
+        ('{"family": "husky", "seed": 1, "robots": 4}', "family 'husky' takes exactly 2 robots; got 4"),
     ],
 )
 def test_bad_scene_bodies_are_refused_with_what_is_wrong(client: TestClient, body: str, expected: str) -> None:
@@ -50,9 +52,11 @@ def test_an_invalid_inline_scene_names_the_field(client: TestClient) -> None:
 def test_an_infeasible_inline_scene_is_refused_with_its_reasons(client: TestClient) -> None:
     scene = json.loads(one_arm_scene().model_dump_json())
     scene["objects"][0]["start"]["pos"] = [0.95, 0.95, 0.03]  # out of the arm's reach
-    r = client.post("/scenes", json=scene, headers=AUTH)
-    assert r.status_code == 422
-    assert "infeasible scene" in _detail(r)
+    for path, body in (("/scenes", scene), ("/jobs", {"scene": scene})):
+        r = client.post(path, json=body, headers=AUTH)
+        assert r.status_code == 422
+        assert "infeasible scene" in _detail(r)
+    assert client.get("/jobs").json()["items"] == []
 
 
 @pytest.mark.parametrize(
@@ -68,6 +72,8 @@ def test_an_infeasible_inline_scene_is_refused_with_its_reasons(client: TestClie
         ({"scene_id": "not-an-id"}, "scene_id"),
         ({"scene_id": HEX, "configs": 3}, "go with family"),
         ({"family": "kitchen"}, "'random', 'husky', 'conveyor' or 'shelf'"),
+        ({"family": "husky", "robots": 4}, "family 'husky' takes exactly 2 robots; got 4"),
+        ({"family": "husky", "drops": True}, "drops: Input should be a valid integer"),
     ],
 )
 def test_bad_job_bodies_are_refused_with_what_is_wrong(
