@@ -75,7 +75,7 @@ def create_celery(settings: Settings | None = None, eager: bool = False) -> Reta
         task_default_queue="jobs",
         task_routes=ROUTES,
         task_always_eager=eager,
-        task_eager_propagates=eager,
+        task_eager_propagates=False,  # workers.dispatch.submit raises what an eager task ended with
         worker_hijack_root_logger=False,
         worker_enable_remote_control=not is_embedded(url),
     )

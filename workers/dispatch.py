@@ -19,7 +19,8 @@ def queue_for(name: str) -> str:
 def submit(app: Celery, name: str, *args: object) -> None:
     """Enqueue task ``name`` with JSON arguments (run it at once when the app is eager)."""
     if app.conf.task_always_eager:
-        app.tasks[name].apply(args=list(args), throw=True)
+        # throw=False lets apply() run a task's retries; get() then raises the error it ended with
+        app.tasks[name].apply(args=list(args), throw=False).get()
     else:
         app.send_task(name, args=list(args), queue=queue_for(name))
 

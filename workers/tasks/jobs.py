@@ -34,13 +34,17 @@ Body = Callable[[RetampCelery, DatasetStore, GenerateParams], None]
 
 
 def run_unit(task: Task, job_id: str, unit: str, body: Body) -> str:
-    """Run ``body`` for a live job; retry unexpected errors up to the cap, then fail the job."""
+    """Run ``body`` for a live job; retry unexpected errors (a database restarting, say) up to the cap, then
+    fail the job. Errors of retamp (bad input, missing rows) and the soft time limit fail it at once."""
     app = cast(RetampCelery, task.app)
-    store = app.store()
     try:
+        store = app.store()
         job = jobs.get_job(store.index, job_id)
     except NotFoundError:
         return "missing"
+    except Exception as exc:
+        _retry(task, exc)  # without the index, the job cannot even be marked failed
+        raise
     if job.state in jobs.FINAL_STATES:
         return job.state
     try:
@@ -49,11 +53,16 @@ def run_unit(task: Task, job_id: str, unit: str, body: Body) -> str:
         jobs.fail_job(store.index, job_id, f"{unit}: {type(exc).__name__}: {exc}")
         return "failed"
     except Exception as exc:
-        if task.request.retries < MAX_RETRIES:
-            raise task.retry(exc=exc, countdown=min(60, 2**task.request.retries)) from exc
+        _retry(task, exc)
         jobs.fail_job(store.index, job_id, f"{unit}: {type(exc).__name__}: {exc} (after {MAX_RETRIES} retries)")
         return "failed"
     return "ok"
+
+
+def _retry(task: Task, exc: Exception) -> None:
+    """Send the task again later (raises) while retries are left; return when they are spent."""
+    if task.request.retries < MAX_RETRIES:
+        raise task.retry(exc=exc, countdown=min(60, 2**task.request.retries)) from exc
 
 
 @shared_task(name=START_JOB, bind=True, max_retries=MAX_RETRIES)
