@@ -16,13 +16,13 @@ from fastapi.responses import JSONResponse
 
 from api import errors
 from api.deps import Dispatcher
-from api.routes import health, jobs, plans, scenes, stats
+from api.routes import health, jobs, models, plans, rank, scenes, stats
 from retamp import __version__
 from retamp.errors import InvalidInputError
 from retamp.settings import DEVELOPMENT_TOKEN, Settings, get_settings
 from services.dataset.store import DatasetStore
 
-ROUTERS = (health.router, scenes.router, jobs.router, plans.router, stats.router)
+ROUTERS = (health.router, scenes.router, jobs.router, plans.router, stats.router, rank.router, models.router)
 MAX_BODY_BYTES = 1 << 20
 """Request bodies above this size are refused (a scene is a few kB)."""
 ENVIRONMENTS = ("development", "production")

@@ -20,7 +20,7 @@ from services.dataset.store import DatasetStore
 from workers.broker import broker_url, is_embedded
 
 QUEUES = ("jobs", "training")
-TASK_MODULES = ("workers.tasks.jobs",)
+TASK_MODULES = ("workers.tasks.jobs", "workers.tasks.training")
 ROUTES = {"retamp.train": {"queue": "training"}, "retamp.*": {"queue": "jobs"}}
 
 VISIBILITY_TIMEOUT_S = 6 * 3600

@@ -7,6 +7,7 @@ import typer
 from retamp import __version__
 from retamp.cli import dataset, scene
 from retamp.cli.demo import demo
+from retamp.cli.evaluate import evaluate
 from retamp.cli.generate import generate
 from retamp.cli.plan import plan
 from retamp.cli.rank import rank
@@ -29,6 +30,7 @@ app.command("serve")(serve)
 app.command("worker")(worker)
 app.command("train")(train)
 app.command("rank")(rank)
+app.command("evaluate")(evaluate)
 
 
 @app.command("version")

@@ -42,9 +42,14 @@ def data_summary(split: dataset.Split, full: dataset.TrainingData) -> dict[str, 
 
 
 def train_and_register(
-    store: DatasetStore, params: TrainParams, progress: ProgressFn | None = None, activate: bool = True
+    store: DatasetStore,
+    params: TrainParams,
+    progress: ProgressFn | None = None,
+    activate: bool = True,
+    request_id: str | None = None,
 ) -> TrainOutcome:
-    """Train a model of ``params.scope`` on every successful plan of the scope and register it."""
+    """Train a model of ``params.scope`` on every successful plan of the scope and register it;
+    ``request_id`` (kept in the data summary) lets a redelivered training task find its model."""
     plans_seen = registry.count_plans_of(store, params.scope)
     full = dataset.load(store, params.scope)
     split = dataset.split(full, params.seed)
@@ -52,6 +57,8 @@ def train_and_register(
     version = registry.new_version(params.scope)
     metrics = {**result.metrics, "params": params_dict(params), "wall_s": round(result.wall_s, 3)}
     summary = data_summary(split, full)
+    if request_id is not None:
+        summary["request_id"] = request_id
     log_dir = registry.weights_path(store.root, str(PurePosixPath(registry.MODELS_DIR, params.scope, version)))
     title = f"{params.scope} ({params.objective}): {len(split.train)} train / {len(split.test)} test plans"
     files = write_training_logs(log_dir, result.log, metrics, title)

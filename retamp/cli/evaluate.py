@@ -1,0 +1,70 @@
+"""``retamp evaluate``: the predicted / original / random order experiment on held-out configurations."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from retamp.cli.common import DataOption, err_console, handle_errors, print_json, settings_for
+
+
+def evaluate(
+    family: Annotated[str, typer.Option(help="scene family of the held-out configurations")],
+    out: Annotated[Path, typer.Option(help="folder for the figures, summary.json and report.md")],
+    configs: Annotated[int, typer.Option(min=1, help="held-out configurations")] = 5,
+    candidates: Annotated[int, typer.Option(min=2, max=1000, help="candidate sequences per configuration")] = 100,
+    repeats: Annotated[int, typer.Option(min=1, max=100, help="times every candidate is planned")] = 10,
+    model: Annotated[
+        list[str] | None, typer.Option(help="model versions to compare (default: the active family and unified models)")
+    ] = None,
+    sequence_budget_s: Annotated[float, typer.Option("--sequence-budget-s", help="limit per planned sequence")] = 5.0,
+    seed: Annotated[int, typer.Option(min=0, help="seed of the held-out scenes, candidates and random orders")] = 0,
+    data: DataOption = None,
+) -> None:
+    """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best."""
+    from services.dataset.store import open_store
+    from services.learning import eval_report, registry
+    from services.learning.errors import NoActiveModelError
+    from services.learning.evaluation import EvalParams, run, summarise, training_facts
+    from services.learning.jsonable import json_safe
+
+    settings = settings_for(data)
+    started = time.perf_counter()
+    try:
+        params = EvalParams(family=family, configs=configs, candidates=candidates, repeats=repeats, seed=seed,
+                            sequence_budget_s=sequence_budget_s)
+        with open_store(settings) as store:
+            if model:
+                models = [registry.get(store, v) for v in model]
+            else:
+                models = []
+                for scope in (family, "unified"):
+                    try:
+                        models.append(registry.active(store, scope))
+                    except NoActiveModelError:
+                        continue
+            training = {m.version: training_facts(store, m) for m in models}
+            with Progress(
+                TextColumn("[bold]evaluate"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
+                TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True,
+            ) as progress:
+                bar = progress.add_task("", total=None)
+
+                def show(done: int, total: int, detail: str) -> None:
+                    progress.update(bar, completed=done, total=total, description=detail)
+
+                runs = run(store, params, models, show)
+            summaries = summarise(runs, models)
+            files = eval_report.write(out, params, runs, summaries, training, time.perf_counter() - started)
+    except Exception as exc:
+        handle_errors(exc)
+    print_json(json_safe({
+        "family": family,
+        "models": {s.version: {"objective": s.objective, **s.medians()} for s in summaries},
+        "goals": eval_report.goals(summaries),
+        "files": [str(f) for f in files],
+    }))

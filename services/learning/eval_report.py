@@ -1,0 +1,167 @@
+"""What ``retamp evaluate`` writes: Makespan–Time and MinMakespan–Time figures (like thesis Fig. 4.3),
+``summary.json`` and ``report.md``, each file atomically."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+from services.dataset.fsutil import write_durable
+from services.learning.evaluation import ORDERS, ConfigurationRun, EvalParams, ModelSummary
+from services.learning.jsonable import json_safe
+
+GOALS = {"spearman": 0.8, "kendall": 0.6, "speedup": 5.0, "unified_within": 0.10}
+
+
+def makespan_figure(run: ConfigurationRun, version: str, title: str, path: Path) -> Path:
+    """Three rows (predicted, original, random order), Makespan–Time left and MinMakespan–Time right;
+    one colour per repeat; time in ms of cumulative compute; failed attempts leave a gap."""
+    fig, axes = plt.subplots(3, 2, figsize=(12, 11), sharex=True)
+    letters = "abcdef"
+    for row, name in enumerate(ORDERS):
+        for r in range(len(run.attempts)):
+            times, makespans = run.curve(name, r, version)
+            ms = [t * 1000.0 for t in times]
+            ys = [math.nan if m is None else float(m) for m in makespans]
+            best, mins = math.inf, []
+            for y in ys:
+                best = min(best, y) if not math.isnan(y) else best
+                mins.append(best if best < math.inf else math.nan)
+            colour = plt.cm.tab10(r % 10)
+            axes[row, 0].plot(ms, ys, ".-", color=colour, linewidth=0.8, markersize=3)
+            axes[row, 1].plot(ms, mins, "-", color=colour, linewidth=1.2)
+        for col, kind in enumerate(("Makespan", "MinMakespan")):
+            ax = axes[row, col]
+            ax.set_title(f"({letters[2 * row + col]}) {kind} test_seq_{name}_order")
+            ax.set_ylabel("makespan (steps)")
+            ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("cumulative compute time (ms)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_durable(path, buf.getvalue())
+    return path
+
+
+def goals(summaries: list[ModelSummary]) -> dict[str, Any]:
+    """Each model against the issue's goals; the unified model against the best scene model."""
+    out: dict[str, Any] = {}
+    for s in summaries:
+        m = s.medians()
+        out[s.version] = {
+            "median_spearman_ge_0.8": _ge(m["spearman"], GOALS["spearman"]),
+            "median_kendall_ge_0.6": _ge(m["kendall"], GOALS["kendall"]),
+            "time_to_best_speedup_ge_5": _ge(m["speedup_of_medians"], GOALS["speedup"]),
+        }
+    scene_models = [s for s in summaries if s.scope != "unified"]
+    for u in (s for s in summaries if s.scope == "unified"):
+        if scene_models:
+            best = max(scene_models, key=lambda s: _num(s.medians()["spearman"]))
+            ref, got = best.medians()["spearman"], u.medians()["spearman"]
+            out[u.version]["unified_spearman_within_10pct_of_scene"] = (
+                None if math.isnan(ref) or math.isnan(got) else got >= ref - GOALS["unified_within"] * abs(ref)
+            )
+    return out
+
+
+def write(
+    out_dir: Path, params: EvalParams, runs: list[ConfigurationRun], summaries: list[ModelSummary],
+    training: dict[str, Any], wall_s: float,
+) -> list[Path]:
+    files = []
+    for i, run in enumerate(runs):
+        for s in summaries:
+            title = (f"{params.family} configuration {i} ({len(run.scene.robots)} robots, {len(run.scene.objects)} "
+                     f"objects), model {s.version} ({s.objective})")
+            files.append(makespan_figure(run, s.version, title, out_dir / f"makespan_config{i}_{s.version}.png"))
+    summary = {
+        "family": params.family,
+        "params": params.__dict__,
+        "wall_s": round(wall_s, 1),
+        "planning_s": round(sum(r.planning_s for r in runs), 1),
+        "configurations": [
+            {"configuration_id": r.scene.content_hash(), "seed": r.scene.seed, "robots": len(r.scene.robots),
+             "objects": len(r.scene.objects), "space_size": r.space_size, "candidates": len(r.candidates),
+             "valid_attempts": sum(a.makespan is not None for rep in r.attempts for a in rep),
+             "attempts": sum(len(rep) for rep in r.attempts)}
+            for r in runs
+        ],
+        "models": {s.version: {"scope": s.scope, "objective": s.objective, "medians": s.medians(),
+                               "per_configuration": s.per_configuration} for s in summaries},
+        "goals": goals(summaries),
+        "training": training,
+    }
+    path = out_dir / "summary.json"
+    write_durable(path, (json.dumps(json_safe(summary), indent=2) + "\n").encode())
+    files.append(path)
+    path = out_dir / "report.md"
+    write_durable(path, report_md(summary).encode())
+    files.append(path)
+    return files
+
+
+def report_md(summary: dict[str, Any]) -> str:
+    p = summary["params"]
+    lines = [
+        f"# Ranking evaluation: {summary['family']}",
+        "",
+        f"{len(summary['configurations'])} held-out configurations, up to {p['candidates']} candidate sequences "
+        f"each, {p['repeats']} repeats; every candidate planned from scratch once per repeat "
+        f"(limit {p['sequence_budget_s']} s per sequence); planning took {summary['planning_s']} s of "
+        f"{summary['wall_s']} s wall time.",
+        "",
+        "## Training data",
+        "",
+    ]
+    for version, t in summary["training"].items():
+        lines.append(
+            f"- `{version}` ({t.get('scope')}, {t.get('objective')}): {t.get('plans')} successful plans of "
+            f"{t.get('configurations')} configurations ({t.get('root_configurations')} originals with their drops; "
+            f"{t.get('train_plans')} train / {t.get('test_plans')} test plans); the planner spent "
+            f"{t.get('planner_s')} s of compute on the {t.get('attempts')} attempts behind them."
+        )
+    lines += ["", "## Medians over configurations", "",
+              "| model | objective | ρ | τ | top-1 regret | ttb predicted (s) | ttb original (s) | ttb random (s) | "
+              "speedup (random/predicted) |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for version, m in summary["models"].items():
+        d = m["medians"]
+        lines.append(
+            f"| `{version}` | {m['objective']} | {_f(d['spearman'])} | {_f(d['kendall'])} | {_f(d['top1_regret'])} "
+            f"| {_f(d['time_to_best_s_predicted'])} | {_f(d['time_to_best_s_original'])} "
+            f"| {_f(d['time_to_best_s_random'])} | {_f(d['speedup_of_medians'])} |"
+        )
+    lines += ["", "## Goals", ""]
+    for version, g in summary["goals"].items():
+        lines.append(f"- `{version}`: " + ", ".join(f"{k}: {_yes(v)}" for k, v in g.items()))
+    lines += ["", "Time-to-best: compute time until a plan within 1 % of the repeat's best makespan is found, the "
+              "median over repeats, then over configurations. ρ and τ compare predictions with each candidate's "
+              "median planned makespan over repeats (candidates never planned left out).", ""]
+    return "\n".join(lines)
+
+
+def _f(x: Any) -> str:
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
+
+
+def _yes(v: Any) -> str:
+    return "n/a" if v is None else "met" if v else "not met"
+
+
+def _ge(x: float, goal: float) -> bool | None:
+    return None if math.isnan(x) else x >= goal
+
+
+def _num(x: float) -> float:
+    return -math.inf if math.isnan(x) else x

@@ -1,0 +1,265 @@
+"""The ranking experiment of thesis §3.2.4 on held-out configurations, measured as ranking.
+
+Per configuration (sampled from seeds the training data never used, and checked absent from the index),
+the candidates are drawn once; each repeat plans every candidate once, from scratch (no prefix shared with
+another candidate, a per-sequence time limit), with a motion-planner seed of its own. The predicted,
+original and random orders are then replayed over that repeat's outcomes: each order is the same planner
+run on the same sequences, visited in another order, so the three Makespan–Time curves of a repeat differ
+only by the order (a paired comparison). Random orders are drawn per repeat.
+
+Per configuration and model: Spearman ρ and Kendall τ-b between the predicted makespans and the planned
+ones (the median over repeats of each candidate's valid plans; candidates never planned are left out),
+top-1 regret (the planned makespan of the predicted-best candidate over the best), and per order the
+time-to-best: compute time until a plan within 1 % of the repeat's best makespan is found.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from retamp.errors import InvalidInputError, RetampError
+from schemas import SceneConfig, Sequence
+from schemas.records import ConfigurationRecord, ModelRecord
+from services.dataset.store import DatasetStore
+from services.learning.candidates import sample_candidates, sequence_space
+from services.learning.rank_metrics import kendall, spearman, time_to_best, top1_regret
+from services.learning.ranking import Ranker
+from services.planning.registry import DEFAULT_PLANNER, get_planner
+from services.planning.task_plan import TaskPlanner
+from services.scenes.sampling import sample
+
+ORDERS = ("predicted", "original", "random")
+HELD_OUT_SEED_BASE = 900_000_000
+"""Evaluation scenes come from seeds ``base + i``; generate jobs derive theirs from sha256 hashes."""
+MAX_SAMPLE_TRIES = 20
+
+
+@dataclass(frozen=True)
+class EvalParams:
+    family: str
+    configs: int = 5
+    candidates: int = 100
+    repeats: int = 10
+    seed: int = 0
+    sequence_budget_s: float = 5.0
+    """Time limit of planning one candidate (an attempt over it is aborted and counts its time)."""
+    planner: str = DEFAULT_PLANNER
+
+    def __post_init__(self) -> None:
+        limits = {"configs": (1, 1000), "candidates": (2, 1000), "repeats": (1, 100)}
+        for name, (lo, hi) in limits.items():
+            value = getattr(self, name)
+            if not lo <= value <= hi:
+                raise InvalidInputError(f"{name} is {value}; allowed range is [{lo}, {hi}]")
+        if not 0.0 < self.sequence_budget_s <= 600.0:
+            raise InvalidInputError(f"sequence_budget_s is {self.sequence_budget_s}; allowed range is (0, 600]")
+
+
+@dataclass(frozen=True)
+class Attempt:
+    makespan: int | None
+    compute_s: float
+
+
+@dataclass
+class ConfigurationRun:
+    """Everything planned and predicted for one held-out configuration."""
+
+    scene: SceneConfig
+    candidates: list[Sequence]
+    space_size: int
+    attempts: list[list[Attempt]]
+    """``attempts[repeat][candidate]``."""
+    predictions: dict[str, np.ndarray]
+    """Model version → predicted makespan per candidate."""
+    random_orders: list[np.ndarray]
+    planning_s: float = 0.0
+
+    def planned(self) -> np.ndarray:
+        """Per candidate, the median of its valid makespans over repeats (NaN when never valid)."""
+        out = np.full(len(self.candidates), np.nan)
+        for i in range(len(self.candidates)):
+            values = [float(m) for a in self.attempts if (m := a[i].makespan) is not None]
+            if values:
+                out[i] = float(np.median(values))
+        return out
+
+    def order(self, name: str, repeat: int, version: str | None = None) -> np.ndarray:
+        if name == "predicted":
+            assert version is not None
+            return np.argsort(self.predictions[version], kind="stable")
+        if name == "original":
+            return np.arange(len(self.candidates))
+        return self.random_orders[repeat]
+
+    def curve(self, name: str, repeat: int, version: str | None = None) -> tuple[list[float], list[float | None]]:
+        """Cumulative compute time (s) and makespan (None: failed) of each attempt in that order."""
+        total = 0.0
+        times: list[float] = []
+        makespans: list[float | None] = []
+        for i in self.order(name, repeat, version):
+            a = self.attempts[repeat][int(i)]
+            total += a.compute_s
+            times.append(total)
+            makespans.append(a.makespan)
+        return times, makespans
+
+    def best_of(self, repeat: int) -> int | None:
+        valid = [a.makespan for a in self.attempts[repeat] if a.makespan is not None]
+        return min(valid) if valid else None
+
+    def metrics(self, version: str) -> dict[str, Any]:
+        planned = self.planned()
+        known = ~np.isnan(planned)
+        pred = self.predictions[version]
+        out: dict[str, Any] = {
+            "candidates": len(self.candidates),
+            "planned_candidates": int(known.sum()),
+            "spearman": spearman(pred[known], planned[known]) if known.sum() >= 3 else math.nan,
+            "kendall": kendall(pred[known], planned[known]) if known.sum() >= 3 else math.nan,
+            "top1_regret": top1_regret(pred[known], planned[known]) if known.any() else math.nan,
+        }
+        for name in ORDERS:
+            ttb = []
+            for r in range(len(self.attempts)):
+                best = self.best_of(r)
+                if best is None:
+                    continue
+                times = [self.attempts[r][int(i)].compute_s for i in self.order(name, r, version)]
+                makespans = [self.attempts[r][int(i)].makespan for i in self.order(name, r, version)]
+                found = time_to_best(makespans, times, float(best))
+                if found is not None:
+                    ttb.append(found)
+            out[f"time_to_best_s_{name}"] = float(np.median(ttb)) if ttb else math.nan
+        pr, rn = out["time_to_best_s_predicted"], out["time_to_best_s_random"]
+        out["speedup_vs_random"] = rn / pr if pr and not math.isnan(pr) and not math.isnan(rn) else math.nan
+        return out
+
+
+ProgressFn = Callable[[int, int, str], None]
+
+
+def held_out_scenes(store: DatasetStore, params: EvalParams) -> list[SceneConfig]:
+    """``params.configs`` feasible scenes of the family that the index does not hold."""
+    scenes: list[SceneConfig] = []
+    i = 0
+    tries = 0
+    while len(scenes) < params.configs:
+        tries += 1
+        if tries > params.configs * MAX_SAMPLE_TRIES:
+            raise RetampError(f"could not sample {params.configs} held-out {params.family!r} scenes")
+        seed = HELD_OUT_SEED_BASE + params.seed * 10_000 + i
+        i += 1
+        try:
+            scene = sample(params.family, seed)
+        except RetampError:
+            continue
+        if store.index.existing(ConfigurationRecord, [scene.content_hash()]):
+            continue
+        scenes.append(scene)
+    return scenes
+
+
+def plan_candidates(
+    scene: SceneConfig, candidates: list[Sequence], repeat: int, params: EvalParams,
+    progress: Callable[[], None] | None = None,
+) -> list[Attempt]:
+    """Plan every candidate once from scratch with the repeat's planner seed."""
+    setup = get_planner(params.planner, scene, params.seed * 1000 + repeat)
+    out = []
+    for seq in candidates:
+        planner = TaskPlanner(scene, setup.motion, setup.checker)
+        t0 = time.perf_counter()
+        outcome = planner.plan(seq, deadline=t0 + params.sequence_budget_s)
+        elapsed = time.perf_counter() - t0
+        out.append(Attempt(outcome.makespan if outcome.valid else None, elapsed))
+        if progress is not None:
+            progress()
+    return out
+
+
+def run(
+    store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None
+) -> list[ConfigurationRun]:
+    """Sample held-out scenes, predict with every model, plan every candidate ``repeats`` times."""
+    if not models:
+        raise InvalidInputError("no model to evaluate; train one first")
+    ranker = Ranker(store)
+    scenes = held_out_scenes(store, params)
+    drawn = []
+    for c, scene in enumerate(scenes):
+        space = sequence_space(scene, params.planner)
+        drawn.append((space.count(), sample_candidates(space, params.candidates, params.seed + c)))
+    total = params.repeats * sum(len(cands) for _, cands in drawn)
+    done = 0
+    runs = []
+    for c, (scene, (space_size, candidates)) in enumerate(zip(scenes, drawn, strict=True)):
+        predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
+        rng = np.random.default_rng([params.seed, c])
+        random_orders = [rng.permutation(len(candidates)) for _ in range(params.repeats)]
+        attempts = []
+        t0 = time.perf_counter()
+        for r in range(params.repeats):
+
+            def step(c: int = c, r: int = r) -> None:
+                nonlocal done
+                done += 1
+                if progress is not None:
+                    progress(done, total, f"configuration {c + 1}/{len(scenes)}, repeat {r + 1}/{params.repeats}")
+
+            attempts.append(plan_candidates(scene, candidates, r, params, step))
+        runs.append(ConfigurationRun(scene, candidates, space_size, attempts, predictions, random_orders,
+                                     time.perf_counter() - t0))
+    return runs
+
+
+@dataclass
+class ModelSummary:
+    version: str
+    scope: str
+    objective: str
+    per_configuration: list[dict[str, Any]] = field(default_factory=list)
+
+    def medians(self) -> dict[str, float]:
+        keys = ["spearman", "kendall", "top1_regret", *(f"time_to_best_s_{o}" for o in ORDERS), "speedup_vs_random"]
+        out = {}
+        for k in keys:
+            values = [m[k] for m in self.per_configuration if m[k] is not None and not math.isnan(m[k])]
+            out[k] = float(np.median(values)) if values else math.nan
+        ttb_p, ttb_r = out["time_to_best_s_predicted"], out["time_to_best_s_random"]
+        out["speedup_of_medians"] = ttb_r / ttb_p if ttb_p and not math.isnan(ttb_p) else math.nan
+        return out
+
+
+def summarise(runs: list[ConfigurationRun], models: list[ModelRecord]) -> list[ModelSummary]:
+    out = []
+    for m in models:
+        s = ModelSummary(m.version, m.scope, m.objective)
+        s.per_configuration = [{"configuration_id": r.scene.content_hash(), **r.metrics(m.version)} for r in runs]
+        out.append(s)
+    return out
+
+
+def training_facts(store: DatasetStore, record: ModelRecord) -> dict[str, Any]:
+    """How much data a model saw and what generating it cost: planner compute over every attempt stored for
+    the scope's families (successes and failures alike)."""
+    import json
+
+    from sqlalchemy import func, select
+
+    from schemas.records import PlanRecord
+    from services.dataset.tables import table_of
+    from services.learning.scopes import families_of
+
+    plans = table_of(PlanRecord)
+    stmt: Any = select(func.count(), func.sum(plans.c.planning_time_s))
+    attempts, planner_s = store.index.rows(stmt.where(plans.c.family.in_(families_of(record.scope))))[0]
+    summary = json.loads(record.data_summary)
+    return {**summary, "scope": record.scope, "objective": record.objective, "attempts": int(attempts),
+            "planner_s": round(float(planner_s or 0.0), 1)}
