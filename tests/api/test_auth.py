@@ -13,6 +13,10 @@ from retamp.settings import DEVELOPMENT_TOKEN, Settings
 from tests.api.conftest import TINY_SCENE
 
 
+COMPUTE_ONLY = {"/rank"}
+"""POST routes that compute an answer and store nothing; open like the reads."""
+
+
 def _guarded(route: APIRoute) -> bool:
     return any(d.call is require_token for d in route.dependant.dependencies)
 
@@ -21,7 +25,7 @@ def test_every_route_that_is_not_a_read_needs_the_token() -> None:
     routes = [r for router in ROUTERS for r in router.routes if isinstance(r, APIRoute)]
     writes = [r for r in routes if (r.methods or set()) - {"GET", "HEAD"}]
     assert {r.path for r in writes} >= {"/scenes", "/jobs", "/jobs/{job_id}/cancel"}
-    assert [r.path for r in writes if not _guarded(r)] == []
+    assert [r.path for r in writes if not _guarded(r) and r.path not in COMPUTE_ONLY] == []
 
 
 @pytest.mark.parametrize("headers", [{}, {"Authorization": "Bearer wrong"}, {"Authorization": "Basic dGVzdA=="}])
