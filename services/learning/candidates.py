@@ -56,9 +56,10 @@ def sample_candidates(space: SequenceSpace, n: int, seed: int = 0) -> list[Seque
     return [sequence_at(space, i) for i in picks]
 
 
-def check_covers(scene: SceneConfig, sequence: Sequence) -> None:
-    """A sequence must move exactly the objects not yet at their goal, each once."""
-    pending = set(pending_objects(scene))
+def check_covers(scene: SceneConfig, sequence: Sequence, pending: set[str] | None = None) -> None:
+    """A sequence must move exactly the objects not yet at their goal (``pending``, computed when not
+    given), each once."""
+    pending = set(pending_objects(scene)) if pending is None else pending
     moved = {t.object for t in sequence.tasks}
     if moved != pending:
         raise InvalidInputError(

@@ -105,16 +105,47 @@ def task_row(scene: SceneConfig, task: Task, unified: bool) -> NDArray[np.float3
 
 
 def encode(scene: SceneConfig, sequences: Iterable[Sequence], unified: bool) -> SequenceFeatures:
-    """Encode sequences of one configuration; a sequence that does not fit the scene is refused."""
+    """Encode sequences of one configuration (vectorised: the scene's blocks are gathered by index);
+    a sequence that does not fit the scene is refused."""
     seqs = list(sequences)
     width = len(columns(unified))
     x = np.zeros((len(seqs), MAX_TASKS, width), dtype=np.float32)
     padding = np.ones((len(seqs), MAX_TASKS), dtype=bool)
+    robot_index = {r.id: i for i, r in enumerate(scene.robots)}
+    object_index = {o.id: i for i, o in enumerate(scene.objects)}
+    b_idx, t_idx, kinds, first, second, objs = [], [], [], [], [], []
     for b, seq in enumerate(seqs):
         check_fits(scene, seq)
         for i, task in enumerate(seq.tasks):
-            x[b, i] = task_row(scene, task, unified)
-            padding[b, i] = False
+            b_idx.append(b)
+            t_idx.append(i)
+            kinds.append(1.0 if task.type == "handover" else 0.0)
+            first.append(robot_index[task.robots[0]])
+            second.append(robot_index[task.robots[1]] if len(task.robots) == 2 else -1)
+            objs.append(object_index[task.object])
+    if not b_idx:
+        return SequenceFeatures(x, padding)
+    bi, ti = np.asarray(b_idx), np.asarray(t_idx)
+    r1, r2, ob = np.asarray(first), np.asarray(second), np.asarray(objs)
+    has2 = r2 >= 0
+    padding[bi, ti] = False
+    x[bi, ti, 0] = np.asarray(kinds, dtype=np.float32)
+    x[bi, ti, 1 + r1] = 1.0
+    x[bi[has2], ti[has2], 1 + MAX_ROBOTS + r2[has2]] = 1.0
+    x[bi, ti, 1 + 2 * MAX_ROBOTS + ob] = 1.0
+    off = len(_HEAD)
+    if unified:
+        x[bi, ti, off + FAMILIES.index(scene.family)] = 1.0
+        off += len(FAMILIES)
+    robots = np.asarray([(*r.base.pos, *r.start_q) for r in scene.robots], dtype=np.float32)  # R × 9
+    objects = np.asarray(
+        [(*o.start.pos, *o.start.quat, *o.goal.pos, *o.goal.quat, *o.size) for o in scene.objects], dtype=np.float32
+    )  # O × 17
+    x[bi, ti, off : off + 3] = robots[r1, :3]
+    x[bi[has2], ti[has2], off + 3 : off + 6] = robots[r2[has2], :3]
+    x[bi, ti, off + 6 : off + 12] = robots[r1, 3:]
+    x[bi[has2], ti[has2], off + 12 : off + 18] = robots[r2[has2], 3:]
+    x[bi, ti, off + 18 :] = objects[ob]
     return SequenceFeatures(x, padding)
 
 

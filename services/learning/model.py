@@ -71,10 +71,16 @@ class MakespanNet(nn.Module):
         self.y_max.fill_(y_max)
 
     def forward(self, x: Tensor, padding: Tensor) -> Tensor:
-        """``x`` B×8×N_f, ``padding`` B×8 (True on padded rows) → B outputs in (−1, 1)."""
+        """``x`` B×8×N_f, ``padding`` B×8 (True on padded rows) → B outputs in (−1, 1).
+
+        Rows past the longest sequence of the batch are all padding and masked anyway, so they are cut
+        before the encoder (same result, less work).
+        """
+        length = max(1, int((~padding).sum(dim=1).max()))
+        x, padding = x[:, :length], padding[:, :length]
         valid = (~padding).unsqueeze(-1).to(x.dtype)
         z = (x - self.feature_mean) / self.feature_std * valid
-        tokens = self.tokenizer(z) + self.position
+        tokens = self.tokenizer(z) + self.position[:length]
         encoded = self.encoder(tokens, src_key_padding_mask=padding)
         pooled = (encoded * valid).sum(dim=1) / valid.sum(dim=1).clamp(min=1.0)
         out: Tensor = self.head(pooled).squeeze(-1)

@@ -23,6 +23,7 @@ from services.learning.features import check_fits, encode
 from services.learning.model import MakespanNet
 from services.learning.scopes import UNIFIED, check_scope, is_unified
 from services.learning.targets import unscale
+from services.planning.sequences import pending_objects
 
 CACHED_MODELS = 4
 DEFAULT_CANDIDATES = 100
@@ -116,10 +117,11 @@ class Ranker:
             sequences = sample_candidates(space, candidates, seed)
         elif not sequences:
             raise InvalidInputError("sequences is empty; give at least one, or leave it out to rank drawn candidates")
+        pending = set(pending_objects(scene))
         for i, seq in enumerate(sequences):
             try:
                 check_fits(scene, seq)
-                check_covers(scene, seq)
+                check_covers(scene, seq, pending)
             except InvalidInputError as exc:
                 raise InvalidInputError(f"sequence {i} does not fit the configuration: {exc}") from None
         predicted = self.predict(record, scene, sequences)

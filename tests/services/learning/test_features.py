@@ -88,3 +88,13 @@ def test_a_sequence_that_does_not_fit_is_refused() -> None:
     bad = Sequence(tasks=(Task(type="pick", robots=("zz",), object="box0"),))
     with pytest.raises(InvalidInputError, match=r"robot 'zz' is not in the scene; known: \['a', 'b'\]"):
         encode(scene(), [bad], unified=False)
+
+
+def test_the_batched_encoder_agrees_with_the_row_definition() -> None:
+    from services.learning.features import task_row
+
+    for unified in (False, True):
+        f = encode(scene(), [SEQ, Sequence(tasks=(SEQ.tasks[1],))], unified=unified)
+        assert np.array_equal(f.x[0, 0], task_row(scene(), SEQ.tasks[0], unified))
+        assert np.array_equal(f.x[0, 1], task_row(scene(), SEQ.tasks[1], unified))
+        assert np.array_equal(f.x[1, 0], task_row(scene(), SEQ.tasks[1], unified)) and not f.x[1, 1:].any()

@@ -69,3 +69,15 @@ def test_one_active_model_per_scope_and_the_swap(backend_store: DatasetStore) ->
     assert {m.version for m in registry.list_models(backend_store)} == {
         first.version, second.version, other_scope.version, inactive.version
     }
+
+
+def test_what_padded_rows_hold_changes_no_prediction() -> None:
+    net = _net(9).eval()
+    x = torch.randn(3, 8, 56)
+    padding = torch.ones(3, 8, dtype=torch.bool)
+    padding[0, :2] = padding[1, :3] = padding[2, :1] = False
+    with torch.no_grad():
+        short = net(x, padding)
+        x_noise = x.clone()
+        x_noise[padding] = 5.0
+        assert torch.allclose(net(x_noise, padding), short, atol=1e-6)
