@@ -17,6 +17,8 @@ which is constant while the object is held.
 
 from __future__ import annotations
 
+from functools import cache, lru_cache
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -47,6 +49,11 @@ def tool_offset(end_effector: str) -> float:
 
 def ee_in_flange(end_effector: str) -> Array:
     """The fixed 4×4 pose of the EE frame in the flange frame: a translation along the flange z."""
+    return _ee_in_flange(end_effector).copy()
+
+
+@cache
+def _ee_in_flange(end_effector: str) -> Array:
     return translation((0.0, 0.0, tool_offset(end_effector)))
 
 
@@ -64,17 +71,23 @@ def matrix_pose(T: ArrayLike) -> Pose:
 
 def mount_matrix(robot: RobotConfig) -> Array:
     """World pose of the robot's mount frame (``robot.base``)."""
-    return pose_matrix(robot.base)
+    return _pose_matrix(robot.base.pos, robot.base.quat).copy()
+
+
+@lru_cache(maxsize=4096)
+def _pose_matrix(pos: tuple[float, float, float], quat: tuple[float, float, float, float]) -> Array:
+    """The matrix of a pose, cached: mounts are few and every EE pose and IK query needs one."""
+    return pose_to_matrix(pos, quat)
 
 
 def ee_in_mount(q: ArrayLike, end_effector: str) -> Array:
     """Mount-frame pose of the EE frame at joint vector ``q``."""
-    return fk(q) @ ee_in_flange(end_effector)
+    return fk(q) @ _ee_in_flange(end_effector)
 
 
 def ee_world(robot: RobotConfig, q: ArrayLike) -> Array:
     """World pose of the robot's EE frame at joint vector ``q``."""
-    return mount_matrix(robot) @ ee_in_mount(q, robot.end_effector)
+    return _pose_matrix(robot.base.pos, robot.base.quat) @ ee_in_mount(q, robot.end_effector)
 
 
 def ik_ee_world(robot: RobotConfig, T_world_ee: ArrayLike) -> Array:
@@ -83,7 +96,8 @@ def ik_ee_world(robot: RobotConfig, T_world_ee: ArrayLike) -> Array:
     Same conventions as :func:`services.kinematics.ur5e.ik`; an unreachable pose gives ``(0, 6)``.
     """
     T = as_pose_matrix(T_world_ee, "EE target")
-    T_mount_flange = rigid_inverse(mount_matrix(robot)) @ T @ rigid_inverse(ee_in_flange(robot.end_effector))
+    mount = _pose_matrix(robot.base.pos, robot.base.quat)
+    T_mount_flange = rigid_inverse(mount) @ T @ rigid_inverse(_ee_in_flange(robot.end_effector))
     return ik(T_mount_flange)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -51,6 +52,14 @@ class MotionQuery:
     allow_support: bool = False
     substeps: int = 2
     """States checked per grid step (at the step and in between)."""
+    deadline: float | None = None
+    """``time.perf_counter()`` past which the planner must give up (the search's budget); none if ``None``."""
+
+    def seconds_left(self, budget_s: float) -> float:
+        """``budget_s``, cut to the time left before :attr:`deadline`."""
+        if self.deadline is None:
+            return budget_s
+        return max(0.0, min(budget_s, self.deadline - time.perf_counter()))
 
     def free(self, q: Array, t: float) -> bool:
         return self.checker.free(self.r, q, t, self.held, self.ignore, self.allow_support, self.rel)

@@ -69,7 +69,7 @@ def _path_rrtconnect(query: MotionQuery, goal: Array, params: OmplParams) -> Arr
         target[j] = float(goal[j])
     ss.setStartAndGoalStates(start, target)
     ss.setPlanner(og.RRTConnect(si))
-    solved = ss.solve(params.budget_s)
+    solved = ss.solve(query.seconds_left(params.budget_s))
     if not solved or not ss.haveExactSolutionPath():
         return None
     if params.simplify:

@@ -781,7 +781,8 @@ def _start_valid(sv: Any, world: Any, r: int, tl: Any, tr: Any) -> bool:
 
 @njit(cache=True)
 def _iterate(sv: Any, mv: Any, world: Any, r: int, tl: Any, tr: Any, pb: Any, st: Any, n_iter: int) -> int:
-    """Run up to ``n_iter`` iterations of OMPL's ``STRRTstar::solve`` loop on the persistent state."""
+    """Run up to ``n_iter`` iterations of OMPL's ``STRRTstar::solve`` loop on the persistent state; return
+    early at the first solution, so that the caller sees when it was found."""
     Q, T, P = tr[0], tr[1], tr[2]
     PF, PI, FS, IS, RNG, W = st[0], st[1], st[2], st[3], st[4], st[5]
     cap = Q.shape[1]
@@ -868,7 +869,10 @@ def _iterate(sv: Any, mv: Any, world: Any, r: int, tl: Any, tr: Any, pb: Any, st
             IS[_NBS] += IS[_NS] + IS[_NG] - before
 
         if new_solution and _construct_solution(sv, mv, world, r, tl, tr, pb, st, s, g):
+            first = IS[_SOLVED] == 0
             IS[_SOLVED] = 1
+            if first:
+                break
     return _DONE if _finished(st) else _CONTINUE
 
 
@@ -894,6 +898,8 @@ class StrrtStats(NamedTuple):
     state_checks: int
     motion_checks: int
     compute_time_s: float
+    first_solution_s: float
+    """Wall-clock time until the first solution (``inf`` when unsolved)."""
 
 
 @dataclass(frozen=True)
@@ -1071,6 +1077,7 @@ def plan_strrt(
             "time_bound": math.inf, "iterations": 0, "samples": 0, "start_tree_size": 1, "goal_tree_size": 0,
             "goal_states": 0, "num_solutions": int(solved), "state_checks": 1, "motion_checks": 0,
             "compute_time_s": time.perf_counter() - t_wall,
+            "first_solution_s": time.perf_counter() - t_wall if solved else math.inf,
         }  # fmt: skip
         fields.update(stats_fields)
         goal_row = int(goal_rows[goal]) if goal >= 0 else -1
@@ -1137,7 +1144,11 @@ def plan_strrt(
     deadline = t_wall + p.time_budget_s
     chunk = 64
     status = "max_iterations"
+    first_solution = math.inf
     while True:
+        if is_[_SOLVED] and first_solution == math.inf:
+            first_solution = time.perf_counter()
+            deadline = min(deadline, first_solution + p.improve_budget_s)
         left = p.max_iterations - int(is_[_ITER])
         if left <= 0:
             status = "max_iterations"
@@ -1167,6 +1178,8 @@ def plan_strrt(
         chunk = int(min(4096, max(32, 0.25 * (deadline - time.perf_counter()) / max(per_iter, 1e-9))))
 
     solved = bool(is_[_SOLVED])
+    if solved and first_solution == math.inf:
+        first_solution = time.perf_counter()
     path = tr[8][: int(is_[_BEST_LEN])].copy() if solved else empty
     goal = int(is_[_BEST_GOAL]) if solved else -1
     return result(
@@ -1183,5 +1196,6 @@ def plan_strrt(
             "num_solutions": int(is_[_NSOL]),
             "state_checks": int(is_[_N_SV]) + 1,
             "motion_checks": int(is_[_N_MV]),
+            "first_solution_s": first_solution - t_wall if solved else math.inf,
         },
     )

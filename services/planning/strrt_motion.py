@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,9 +18,14 @@ from services.planning.strrt_params import StrrtParams
 
 Array = NDArray[np.float64]
 
-DEFAULT_PARAMS = StrrtParams(grid_aligned=True, time_budget_s=0.2, range=20.0, max_nodes=50_000)
-"""Integer-time states, so the grid trajectory is exactly the path that was checked; edges of at most 20
-steps, so that no motion check spans a long stretch of the other robots' motion."""
+DEFAULT_PARAMS = StrrtParams(
+    grid_aligned=True, time_budget_s=0.3, improve_budget_s=0.03, range=10.0, max_nodes=50_000
+)
+"""Integer-time states, so the grid trajectory is exactly the path that was checked; edges of at most 10
+steps, so that no motion check spans a long stretch of the other robots' motion and extensions into narrow
+passages (a shelf level) are not rejected whole; up to 0.3 s to find a first solution (a longer budget
+solved no more sampled husky and shelf scenes within the search's 10 s), then 30 ms to improve it (each
+iteration after a solution rewires and prunes, which costs milliseconds)."""
 _LOWER = np.ascontiguousarray(JOINT_LIMITS[:, 0])
 _UPPER = np.ascontiguousarray(JOINT_LIMITS[:, 1])
 
@@ -41,9 +47,10 @@ class StrrtMotionPlanner:
             direct = _straight_at_full_speed(query, world, checker.timeline)
             if direct is not None:
                 return direct
+            params = replace(self.params, time_budget_s=query.seconds_left(self.params.time_budget_s))
             result = plan_strrt(
                 query.q_start, float(query.t_start), query.goals, query.vmax, _LOWER, _UPPER,
-                state_valid, motion_valid, world, query.r, checker.timeline, self.params, seed=seed,
+                state_valid, motion_valid, world, query.r, checker.timeline, params, seed=seed,
             )
         if not result.solved:
             return None

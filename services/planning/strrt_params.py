@@ -53,6 +53,10 @@ class StrrtParams:
     """Iterations of the main loop (one tree extension + connection attempt each)."""
     time_budget_s: float = 1.0
     """Wall-clock budget of one query (checked between chunks of iterations)."""
+    improve_budget_s: float = math.inf
+    """Once solved, stop after this much more wall-clock time spent improving the arrival (``inf``: only the
+    other conditions stop the search). Lets a query search long for a first solution in a narrow passage
+    without spending as long polishing an easy one."""
     stop_at_grid_optimum: bool = True
     """Stop once ``ceil(t_sol) == ceil(t_lb)``: no better arrival exists on the integer time grid."""
     stall_iterations: int = 1000
@@ -76,6 +80,7 @@ class StrrtParams:
             "goal_bias": 0.0 <= self.goal_bias <= 1.0,
             "max_iterations": self.max_iterations >= 0,
             "time_budget_s": self.time_budget_s >= 0.0,
+            "improve_budget_s": self.improve_budget_s >= 0.0,
             "stall_iterations": self.stall_iterations >= 0,
             "initial_capacity": self.initial_capacity >= 16,
             "max_nodes": self.max_nodes >= self.initial_capacity,

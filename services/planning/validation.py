@@ -123,7 +123,8 @@ def validate(
         for f in fracs:
             q = (1.0 - f) * traj.q[t] + f * traj.q[nxt]
             _set_state(data, idx, q, traj, t, nxt, f, grasps, mounts)
-            mujoco.mj_fwdPosition(model, data)
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_collision(model, data)
             report.states_checked += 1
             _check_contacts(model, data, idx, traj, t, report, time=t + f)
             if not report.ok and len(report.reasons) >= MAX_REASONS:

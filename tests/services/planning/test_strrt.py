@@ -139,8 +139,20 @@ def test_seeded_determinism() -> None:
     c = plan(Q_LEFT, 0.0, Q_RIGHT, MOVING, params, seed=8)
     assert a.solved and a.stats.iterations == b.stats.iterations == 4000
     assert np.array_equal(a.path, b.path)
-    assert a.stats._replace(compute_time_s=0.0) == b.stats._replace(compute_time_s=0.0)
+    untimed = {"compute_time_s": 0.0, "first_solution_s": 0.0}
+    assert a.stats._replace(**untimed) == b.stats._replace(**untimed)
     assert not np.array_equal(a.path, c.path)
+
+
+def test_improve_budget_stops_the_search_soon_after_the_first_solution() -> None:
+    common = {"max_iterations": 4000, "time_budget_s": 60.0, "stop_at_grid_optimum": False, "stall_iterations": 0}
+    full = plan(Q_LEFT, 0.0, Q_RIGHT, MOVING, StrrtParams(**common), seed=7)
+    first = plan(Q_LEFT, 0.0, Q_RIGHT, MOVING, StrrtParams(improve_budget_s=0.0, **common), seed=7)
+    assert full.solved and first.solved
+    assert full.stats.iterations == 4000 > first.stats.iterations
+    assert first.stats.status == "timeout"
+    assert first.stats.first_solution_s <= first.stats.compute_time_s
+    assert first.arrival_time >= full.arrival_time
 
 
 def test_goal_inside_a_permanent_obstacle_fails_within_the_budget() -> None:
