@@ -99,6 +99,7 @@ class TaskPlanner:
         self.task_times: list[float] = []
         """Compute time of every task planned successfully (motions only, validation excluded)."""
         self._side_places: dict[tuple[int, int], bool] = {}
+        self._lb_places: dict[tuple[int, int], list[Array]] = {}
         self._meetings: dict[tuple[int, int, int, bytes], list[tuple[Array, Candidate, Array]]] = {}
 
     # -- the search's protocol -------------------------------------------------------------------------
@@ -268,8 +269,7 @@ class TaskPlanner:
         rid, oid = self.ids[r], self.objects[k]
         track = state.tracks[r]
         self._reset(state)
-        q0, t0 = track.q_end, track.end
-        approach = self._motion(self._query(r, q0, t0, cand.q_above[None]))
+        approach = self._motion(self._query(r, track.q_end, track.end, cand.q_above[None]))
         if approach is None:
             raise TaskPlanningError(f"task {index}: no path for {rid!r} to above {oid!r}")
         track = self._append(track, approach, NOT_HELD, "move", oid, index, "approach")
@@ -500,7 +500,9 @@ class TaskPlanner:
         ignore: int = NOT_HELD, allow_support: bool = False, exact: bool = False,
     ) -> MotionQuery:
         checker = self.exact if exact else self.checker
-        return MotionQuery(checker, r, q0, t0, goals, self.vmax[r], held, ignore, rel, allow_support)
+        return MotionQuery(
+            checker, r, q0, t0, goals, self.vmax[r], held, ignore, rel, allow_support, deadline=self.deadline
+        )
 
     def _straight(
         self, r: int, track: Track, waypoints: list[Array], held: int, ignore: int = NOT_HELD,
@@ -554,6 +556,11 @@ class TaskPlanner:
 
     def _place_candidates_any(self, r: int, k: int) -> list[Array]:
         """Place configurations for the lower bound: from each top grasp of the box, without collision checks."""
+        if (r, k) not in self._lb_places:
+            self._lb_places[(r, k)] = self._place_configurations(r, k)
+        return self._lb_places[(r, k)]
+
+    def _place_configurations(self, r: int, k: int) -> list[Array]:
         obj = self.scene.objects[k]
         out = []
         for T_grasp in grasp_poses(obj.size, obj.start, self.scene.robots[r].end_effector):
