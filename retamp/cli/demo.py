@@ -110,10 +110,52 @@ def summarize(demo: Demo) -> None:
     demo.summary["data"] = str(demo.data)
 
 
+MIN_TRAINING_PLANS = 8
+MODEL_TIMEOUT_S = 600.0
+EXTRA_JOB = {"family": "conveyor", "configs": 2, "drops": 1, "plans": 4, "depth": 1, "budget_s": 10.0}
+
+
+def train_and_rank(demo: Demo) -> None:
+    """Train a unified makespan model on the training worker (after a small conveyor job when the data holds
+    fewer than MIN_TRAINING_PLANS successful plans), then rank the demo scene's sequences once with it."""
+    stats = demo.call("GET", "/stats")
+    if stats["by_status"].get("success", 0) < MIN_TRAINING_PLANS:
+        job = demo.call("POST", "/jobs", json={**EXTRA_JOB, "seed": demo.seed})
+        deadline = time.monotonic() + JOB_TIMEOUT_S
+        with err_console.status("a small conveyor job for more training data"):
+            while job["state"] in ("queued", "running"):
+                if time.monotonic() > deadline:
+                    fail(f"job {job['id']} did not finish within {JOB_TIMEOUT_S:.0f} s")
+                time.sleep(0.5)
+                job = demo.call("GET", f"/jobs/{job['id']}")
+        demo.summary["training_job"] = {"id": job["id"], "state": job["state"], "done": job["done"]}
+    known = {m["version"] for m in demo.call("GET", "/models", params={"scope": "unified"})}
+    demo.call("POST", "/models/train", json={"scope": "unified", "epochs": 15})
+    deadline = time.monotonic() + MODEL_TIMEOUT_S
+    with err_console.status("training a unified model on the training worker"):
+        while not (new := [m for m in demo.call("GET", "/models", params={"scope": "unified"})
+                           if m["version"] not in known]):
+            if time.monotonic() > deadline:
+                fail(f"no model within {MODEL_TIMEOUT_S:.0f} s; see the worker's log in {demo.data / 'serve.log'}")
+            time.sleep(1.0)
+    model = new[0]
+    demo.summary["model"] = {
+        "version": model["version"], "plans": model["data_summary"].get("plans"),
+        "test_avg_scaled_loss": model["metrics"].get("test", {}).get("avg_scaled"),
+    }
+    ranked = demo.call("POST", "/rank", json={"configuration": demo.summary["scene"]["id"], "scope": "unified",
+                                              "candidates": 20})
+    demo.summary["rank"] = {
+        "model_version": ranked["model_version"], "candidates": len(ranked["ranked"]),
+        "space_size": ranked["space_size"], "best": ranked["ranked"][0] if ranked["ranked"] else None,
+    }
+
+
 STEPS: list[tuple[str, Step]] = [
     ("submitting a job over HTTP", submit_job),
     ("following the job", follow_job),
     ("summarising the dataset", summarize),
+    ("training a makespan model and ranking once", train_and_rank),
 ]
 
 

@@ -2,7 +2,8 @@
 
 A re-plan configuration is close kin of the configuration it was dropped from, so the 80/20 split is by
 *root* configuration (an original and every configuration dropped from it, at any depth, fall on one
-side): no configuration, and no drop of it, is in both the training and the test set.
+side): no configuration, and no drop of it, is in both the training and the test set. A dataset grown
+from a single original (a demo) is split by configuration instead, and the split says so.
 """
 
 from __future__ import annotations
@@ -63,6 +64,8 @@ class Split:
     test: TrainingData
     train_roots: tuple[str, ...]
     test_roots: tuple[str, ...]
+    by: str = "root configuration"
+    """What the split keeps on one side: ``root configuration`` or ``configuration``."""
 
 
 def successful_plans(store: DatasetStore, families: Iterable[str]) -> list[PlanRecord]:
@@ -154,18 +157,23 @@ def load(store: DatasetStore, scope: str) -> TrainingData:
 
 
 def split(data: TrainingData, seed: int, test_fraction: float = TEST_FRACTION) -> Split:
-    """80/20 by root configuration, drawn from ``seed`` (the order of roots is their hash with the seed)."""
-    roots = sorted(set(data.roots), key=lambda r: hashlib.sha256(f"{seed}:{r}".encode()).hexdigest())
-    if len(roots) < 2:
+    """80/20 by root configuration (by configuration when there is one root), drawn from ``seed``."""
+    by_root = len(set(data.roots)) >= 2
+    keys = data.roots if by_root else tuple(data.configuration_ids[g] for g in data.groups)
+    units = sorted(set(keys), key=lambda r: hashlib.sha256(f"{seed}:{r}".encode()).hexdigest())
+    if len(units) < 2:
         raise InvalidInputError(
-            f"the dataset holds plans of {len(roots)} root configuration(s); a train/test split needs at least 2"
+            f"the dataset holds successful plans of {len(units)} configuration(s); a train/test split needs at least 2"
         )
-    n_test = min(len(roots) - 1, max(1, round(len(roots) * test_fraction)))
-    test_roots = set(roots[:n_test])
-    is_test = np.array([r in test_roots for r in data.roots])
+    n_test = min(len(units) - 1, max(1, round(len(units) * test_fraction)))
+    test_units = set(units[:n_test])
+    is_test = np.array([k in test_units for k in keys])
+    train_roots = tuple(sorted({data.roots[i] for i in np.flatnonzero(~is_test)}))
+    test_roots = tuple(sorted({data.roots[i] for i in np.flatnonzero(is_test)}))
     return Split(
         data.subset(np.flatnonzero(~is_test)),
         data.subset(np.flatnonzero(is_test)),
-        tuple(r for r in roots if r not in test_roots),
-        tuple(sorted(test_roots)),
+        train_roots,
+        test_roots,
+        "root configuration" if by_root else "configuration",
     )

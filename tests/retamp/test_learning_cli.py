@@ -1,0 +1,95 @@
+"""``retamp train``, ``retamp rank``, ``retamp evaluate`` and the demo's model step, from the outside."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from fastapi.testclient import TestClient
+from typer.testing import CliRunner
+
+from api.app import create_app
+from retamp.cli.demo import Demo, train_and_rank
+from retamp.cli.main import app
+from retamp.settings import Settings
+from services.dataset.store import DatasetStore
+from tests.services.learning import factory
+from workers.app import create_celery
+from workers.dispatch import CeleryDispatcher
+
+runner = CliRunner()
+TINY = ["--epochs", "3", "--batch-size", "16"]
+
+
+def _flat(text: str) -> str:
+    """The console wraps long lines; compare with single spaces."""
+    return " ".join(text.split())
+
+
+def _filled(tmp_path: Path, configs: int = 4) -> Path:
+    data = tmp_path / "data"
+    with DatasetStore(Settings(data=data)) as store:
+        factory.fill(store, configs=configs)
+    return data
+
+
+def test_train_then_rank_from_the_command_line(tmp_path: Path) -> None:
+    data = _filled(tmp_path)
+    res = runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)])
+    assert res.exit_code == 0, res.output
+    trained = json.loads(res.stdout)
+    assert trained["active"] and trained["data"]["plans"] == 4 * 32
+    assert (data / trained["weights_file"]).is_file()
+    assert {Path(f).name for f in trained["files"]} == {"metrics.csv", "metrics.json", "loss_curves.png"}
+    with DatasetStore(Settings(data=data)) as store:
+        scene = store.list_plans(limit=1)[0].configuration_id
+        scene_json = store.get_configuration(scene).scene
+    (tmp_path / "scene.json").write_text(scene_json)
+    seqs = [s.model_dump(mode="json") for s in factory.sequences(("r0", "r1"), ("b0", "b1"))]
+    (tmp_path / "seqs.json").write_text(json.dumps(seqs))
+    res = runner.invoke(app, ["rank", str(tmp_path / "scene.json"), "--sequences", str(tmp_path / "seqs.json"),
+                              "--data", str(data)])
+    assert res.exit_code == 0, res.output
+    ranked = json.loads(res.stdout)
+    assert ranked["model_version"] == trained["version"] and len(ranked["ranked"]) == 32
+    res = runner.invoke(app, ["rank", str(tmp_path / "scene.json"), "--scope", "unified", "--data", str(data)])
+    assert res.exit_code == 1 and "no active model for scope 'unified'" in _flat(res.output)
+    res = runner.invoke(app, ["train", "--scope", "kitchen", "--data", str(data)])
+    assert res.exit_code == 1 and "known: conveyor, husky, random, shelf, unified" in _flat(res.output)
+    assert "Traceback" not in res.output
+
+
+def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
+    data = _filled(tmp_path)
+    assert runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)]).exit_code == 0
+    out = tmp_path / "eval"
+    res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--configs", "1", "--candidates", "3",
+                              "--repeats", "1", "--sequence-budget-s", "2", "--out", str(out), "--data", str(data)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    (version,) = summary["models"]
+    assert summary["configurations"][0]["attempts"] == summary["configurations"][0]["candidates"] <= 3
+    assert set(summary["models"][version]["medians"]) >= {"spearman", "kendall", "top1_regret",
+                                                          "time_to_best_s_predicted", "time_to_best_s_random"}
+    assert summary["training"][version]["plans"] == 4 * 32
+    assert "Training data" in (out / "report.md").read_text()
+    assert list(out.glob("makespan_config0_*.png"))
+
+
+def test_the_demo_step_ends_with_a_trained_model_and_one_rank_answer(tmp_path: Path) -> None:
+    data = _filled(tmp_path, configs=3)
+    settings = Settings(data=data, api_token="t")
+    celery = create_celery(settings, eager=True)
+    try:
+        with TestClient(create_app(settings, CeleryDispatcher(celery)), headers={"Authorization": "Bearer t"}) as c:
+            scene = c.post("/scenes", json={"family": "conveyor", "seed": 0}).json()
+            demo = Demo(url="http://testserver", token="t", data=data, seed=0)
+            demo.http.close()
+            demo.http = c
+            demo.summary["scene"] = {"id": scene["id"]}
+            train_and_rank(demo)
+    finally:
+        celery.close_store()
+    assert demo.summary["model"]["plans"] == 3 * 32
+    assert demo.summary["rank"]["model_version"] == demo.summary["model"]["version"]
+    assert demo.summary["rank"]["candidates"] >= 1 and "training_job" not in demo.summary
