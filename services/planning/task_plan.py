@@ -12,9 +12,11 @@ the state after that common prefix (re-planning only from the first changed task
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,6 +55,23 @@ SHOULDER_HEIGHT = 0.163
 """Height of the UR5e shoulder axis above its mount (m)."""
 MEETING_RISE = 0.25
 """A handover happens this far (m) above the higher of the two shoulders, midway between them."""
+
+
+class _TouchWindow:
+    """The exact checker, with the object the tool may touch excused only at times in ``[lo, hi)``."""
+
+    def __init__(self, exact: MjChecker, lo: float, hi: float) -> None:
+        self.exact, self.lo, self.hi = exact, lo, hi
+
+    def reset(self, state: PlanState) -> None:
+        self.exact.reset(state)
+
+    def free(
+        self, r: int, q: Array, t: float, held: int = NOT_HELD, ignore: int = NOT_HELD, allow_support: bool = False,
+        rel: Array | None = None, static_only: bool = False, alone: bool = False,
+    ) -> bool:
+        touching = ignore if self.lo <= t < self.hi else NOT_HELD
+        return self.exact.free(r, q, t, held, touching, allow_support, rel, static_only, alone)
 
 
 class TaskPlanningError(RetampError):
@@ -273,7 +292,7 @@ class TaskPlanner:
         if approach is None:
             raise TaskPlanningError(f"task {index}: no path for {rid!r} to above {oid!r}")
         track = self._append(track, approach, NOT_HELD, "move", oid, index, "approach")
-        descend = self._straight(r, track, [cand.q_above, cand.q_at], NOT_HELD, ignore=k)
+        descend = self._straight(r, track, [cand.q_above, cand.q_at], NOT_HELD, ignore=k, touch="end")
         if descend is None:
             raise TaskPlanningError(f"task {index}: {rid!r} cannot descend onto {oid!r}")
         track = self._append(track, descend, NOT_HELD, "move", oid, index, "descend")
@@ -330,7 +349,7 @@ class TaskPlanner:
         if tr2.held[-1] != NOT_HELD:
             raise TaskPlanningError(f"task {index}: robot {id2!r} already holds an object")
         tr2 = self._arrive_by(r2, tr2, cand2.q_above, tr1.end, k, index, "approach handover")
-        into = self._straight(r2, tr2, [cand2.q_above, cand2.q_at], NOT_HELD, ignore=k)
+        into = self._straight(r2, tr2, [cand2.q_above, cand2.q_at], NOT_HELD, ignore=k, touch="end")
         if into is None:
             raise TaskPlanningError(f"task {index}: {id2!r} cannot reach in to take {oid!r}")
         tr2 = self._append(tr2, into, NOT_HELD, "move", oid, index, "reach in")
@@ -348,7 +367,7 @@ class TaskPlanner:
         T_back = ee_world(self.scene.robots[r1], q_h1)
         T_back[:3, 3] -= T_back[:3, 2] * APPROACH
         q_back = nearest(ik_ee_world(self.scene.robots[r1], T_back), q_h1)
-        back = None if q_back is None else self._straight(r1, tr1, [q_h1, q_back], NOT_HELD, ignore=k)
+        back = None if q_back is None else self._straight(r1, tr1, [q_h1, q_back], NOT_HELD, ignore=k, touch="start")
         if back is None:
             raise TaskPlanningError(f"task {index}: {id1!r} cannot back off after the handover")
         tr1 = self._append(tr1, back, NOT_HELD, "move", oid, index, "back off")
@@ -441,7 +460,7 @@ class TaskPlanner:
             placed = state.with_track(r, tr)
             placed = PlanState(placed.tracks, placed.events.with_place(k, t_release), placed.grasps)
             self._reset(placed)
-            up = self._straight(r, tr, [cand.q_at, cand.q_above], NOT_HELD, ignore=k)
+            up = self._straight(r, tr, [cand.q_at, cand.q_above], NOT_HELD, ignore=k, touch="start")
             if up is None:
                 reasons.append(f"task {index}: {rid!r} cannot retreat from {oid!r}")
                 continue
@@ -506,17 +525,22 @@ class TaskPlanner:
 
     def _straight(
         self, r: int, track: Track, waypoints: list[Array], held: int, ignore: int = NOT_HELD,
-        rel: Array | None = None, allow_support: bool = False,
+        rel: Array | None = None, allow_support: bool = False, touch: Literal["end", "start"] | None = None,
     ) -> Array | None:
         """A straight joint move from the track's end, after the shortest wait that makes it free.
 
         Checked on MuJoCo's exact geometry: these moves end in contact (grasping, setting down), closer to
-        the supports than the conservative sphere model allows.
+        the supports than the conservative sphere model allows. ``touch``: the tool may touch ``ignore`` only
+        in the move's last step (``end``: reaching in to grasp) or its first (``start``: backing off after a
+        release), as the validation allows it next to a grasp; elsewhere on the move it is an obstacle.
         """
         path = densify(np.array(waypoints), self.vmax[r])
         query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore, allow_support, exact=True)
         for wait in range(MAX_WAIT + 1):
             t = track.end + wait
+            if touch is not None:
+                window = (t + len(path) - 1, math.inf) if touch == "end" else (-math.inf, track.end + 1)
+                query.checker = _TouchWindow(self.exact, *window)
             if wait and not query.free_motion(path[0], path[0], t - 1):
                 return None
             if query.path_free(path, t):
