@@ -1,10 +1,11 @@
 """Benchmark of the service: what HTTP, the broker and the worker add to a job, and two workers' speedup.
 
 Prints one JSON object:
-- ``overhead_share``: the median end-to-end time of a job through the embedded service (``retamp serve``:
-  POST /jobs until GET /jobs/{id} reports done; worker warm) over the median time of the same job run in
-  this process by ``generate`` (warm too), minus one. Each repeat uses its own seed, the same in both arms,
-  and fresh data folders, so both arms do the same work. Goal < 0.05.
+- ``overhead_share``: per seed, the end-to-end time of a job through the embedded service (``retamp serve``:
+  POST /jobs until GET /jobs/{id} reports done; worker warm) over the time of the same job run in this
+  process by ``generate`` (warm too); the median of these ratios, minus one. Each seed runs in both arms,
+  into fresh data folders. The planner works to wall-clock budgets, so under load the two arms may find
+  different plans: ``same_successful_plans`` says per seed whether they stored as many. Goal < 0.05.
 - ``two_worker_speedup``: one job of independent units (sampled configurations) with one worker process
   over the same job with two. Goal >= 1.8, bounded by the CPU cores this machine gives (``cpus``).
 Raw times are included. ``--quick`` runs fewer repeats and a smaller speedup job; ``--broker URL`` runs
@@ -100,33 +101,49 @@ def through_service(client: httpx.Client, body: dict[str, Any]) -> float:
     return elapsed
 
 
-def in_process(root: Path, body: dict[str, Any]) -> float:
-    """Seconds of ``generate`` on the same job, in this process, into a fresh data folder."""
+def in_process(root: Path, body: dict[str, Any]) -> tuple[float, int]:
+    """Seconds of ``generate`` on the same job, in this process, into a fresh data folder; plans found."""
     from retamp.settings import Settings
+    from schemas.records import PlanFilter
     from services.dataset.store import open_store
     from services.pipeline.generate import GenerateParams, generate
 
     with open_store(Settings(data=root, database_url=None)) as store:
         t0 = time.perf_counter()
         generate(GenerateParams(**body), store)
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, store.count_plans(PlanFilter(status="success"))
+
+
+def _successes(client: httpx.Client) -> int:
+    return int(client.get("/stats").json()["by_status"].get("success", 0))
 
 
 def overhead(tmp: Path, seeds: list[int], broker: str | None) -> dict[str, Any]:
-    bodies = [{**OVERHEAD_JOB, "seed": s} for s in seeds]
+    """Each seed in process, then through the service, one after the other (both warm), so that load from
+    elsewhere falls on both arms alike."""
     warm = {**OVERHEAD_JOB, "seed": 10_000}  # the same kind of work: first calls (compilation, models) paid here
-    in_process(tmp / "warm-local", warm)
-    local = [in_process(tmp / f"local-{i}", b) for i, b in enumerate(bodies)]
+    local: list[float] = []
+    served: list[float] = []
+    same_plans: list[bool] = []
     with service(tmp / "served", 1, broker) as client:
+        in_process(tmp / "warm-local", warm)
         through_service(client, warm)
-        served = [through_service(client, b) for b in bodies]
-    share = statistics.median(served) / statistics.median(local) - 1.0
+        for seed in seeds:
+            body = {**OVERHEAD_JOB, "seed": seed}
+            seconds, plans = in_process(tmp / f"local-{seed}", body)
+            local.append(seconds)
+            before = _successes(client)
+            served.append(through_service(client, body))
+            same_plans.append(_successes(client) - before == plans)
+    ratios = [s / t for s, t in zip(served, local, strict=True)]
     return {
-        "overhead_share": round(share, 4),
+        "overhead_share": round(statistics.median(ratios) - 1.0, 4),
+        "overhead_share_of_sums": round(sum(served) / sum(local) - 1.0, 4),
         "overhead_job": OVERHEAD_JOB,
         "overhead_seeds": seeds,
         "in_process_s": [round(t, 3) for t in local],
         "service_s": [round(t, 3) for t in served],
+        "same_successful_plans": same_plans,
     }
 
 
