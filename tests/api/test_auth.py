@@ -12,7 +12,6 @@ from retamp.errors import InvalidInputError
 from retamp.settings import DEVELOPMENT_TOKEN, Settings
 from tests.api.conftest import TINY_SCENE
 
-
 COMPUTE_ONLY = {"/rank"}
 """POST routes that compute an answer and store nothing; open like the reads."""
 
