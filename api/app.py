@@ -8,14 +8,14 @@ router is one line: import its module here and append ``module.router`` to ``ROU
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI, Request, Response
-from fastapi.responses import JSONResponse
+from fastapi import FastAPI
 
 from api import errors
 from api.deps import Dispatcher
+from api.limits import MAX_BODY_BYTES, BodyCap
 from api.routes import health, jobs, models, plans, rank, scenes, stats
 from retamp import __version__
 from retamp.errors import InvalidInputError
@@ -23,8 +23,6 @@ from retamp.settings import DEVELOPMENT_TOKEN, Settings, get_settings
 from services.dataset.store import DatasetStore
 
 ROUTERS = (health.router, scenes.router, jobs.router, plans.router, stats.router, rank.router, models.router)
-MAX_BODY_BYTES = 1 << 20
-"""Request bodies above this size are refused (a scene is a few kB)."""
 ENVIRONMENTS = ("development", "production")
 
 
@@ -68,13 +66,7 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
     )
     app.state.settings = settings
     errors.install(app)
-
-    @app.middleware("http")
-    async def cap_body(request: Request, call_next: Callable[[Request], Awaitable[Response]]) -> Response:
-        length = request.headers.get("content-length")
-        if length is not None and (not length.isdigit() or int(length) > MAX_BODY_BYTES):
-            return JSONResponse({"detail": f"request body over {MAX_BODY_BYTES} bytes"}, status_code=413)
-        return await call_next(request)
+    app.add_middleware(BodyCap, limit=MAX_BODY_BYTES)
 
     for router in ROUTERS:
         app.include_router(router)

@@ -34,6 +34,21 @@ class Settings(BaseSettings):
     retrain_threshold: int = Field(
         default=500, ge=1, description="new plans since the last model of a scope that trigger a refit"
     )
+    requeue_after_s: float = Field(
+        default=3 * 3600.0,
+        gt=0,
+        description="a queued or running job without progress for this long is sent again (above the 2 h hard "
+        "time limit of a unit, so a unit still running is not duplicated)",
+    )
+    reconcile_interval_s: float = Field(
+        default=60.0, gt=0, description="how often retamp serve and retamp reconcile look for such jobs"
+    )
+    max_unit_attempts: int = Field(
+        default=6,
+        ge=1,
+        description="starts of one unit (retries after errors included) before its job fails: a message whose "
+        "worker is killed each time it runs is poison",
+    )
 
 
 def get_settings(**overrides: object) -> Settings:

@@ -93,7 +93,7 @@ def cancel_job(job_id: JobId, store: StoreDep) -> JobOut:
 
 def _generate_job(store: DatasetStore, job_id: str) -> JobRecord:
     job = store.get_job(job_id)
-    if job.kind == jobs.UNIT_KIND:
+    if job.kind in jobs.HIDDEN_KINDS:
         from services.dataset.errors import NotFoundError
 
         raise NotFoundError("job", job_id)

@@ -11,6 +11,7 @@ from retamp.cli.evaluate import evaluate
 from retamp.cli.generate import generate
 from retamp.cli.plan import plan
 from retamp.cli.rank import rank
+from retamp.cli.reconcile import reconcile
 from retamp.cli.serve import serve
 from retamp.cli.train import train
 from retamp.cli.worker import worker
@@ -28,6 +29,7 @@ app.command("generate")(generate)
 app.add_typer(dataset.app, name="dataset")
 app.command("serve")(serve)
 app.command("worker")(worker)
+app.command("reconcile")(reconcile)
 app.command("train")(train)
 app.command("rank")(rank)
 app.command("evaluate")(evaluate)

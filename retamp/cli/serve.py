@@ -1,5 +1,8 @@
 """``retamp serve``: the API (uvicorn) and a real Celery worker process, on the settings' index and broker
-(by default SQLite and the embedded broker in the data folder: no servers to install)."""
+(by default SQLite and the embedded broker in the data folder: no servers to install).
+
+It resumes unfinished jobs at start-up and, while it runs, re-sends jobs left without progress
+(``workers.reconcile``), also with ``--workers 0`` (the API of a production deployment)."""
 
 from __future__ import annotations
 
@@ -60,7 +63,7 @@ def serve(
     from api.app import check_settings, create_app
     from services.dataset.store import open_store
     from workers.app import create_celery
-    from workers.reconcile import resume_unfinished
+    from workers.reconcile import Reconciler, resume_unfinished
 
     settings = settings_for(data)
     overrides = {k: v for k, v in (("api_host", host), ("api_port", port)) if v is not None}
@@ -68,8 +71,9 @@ def serve(
         settings = settings.model_copy(update=overrides)
     try:
         check_settings(settings)
+        celery = create_celery(settings)
         with open_store(settings) as store:  # creates the data folder, migrates the index before the worker starts
-            resumed = resume_unfinished(store, create_celery(settings)) if workers else []
+            resumed = resume_unfinished(store, celery) if workers else []
         app = create_app(settings)
     except Exception as exc:
         handle_errors(exc)
@@ -79,11 +83,16 @@ def serve(
     err_console.print(f"retamp: API on http://{settings.api_host}:{settings.api_port} (docs at /docs), "
                       f"{workers} worker process(es), data in {settings.data}")
     server = uvicorn.Server(uvicorn.Config(app, host=settings.api_host, port=settings.api_port, log_level="warning"))
-    if workers == 0:
-        with suppress(KeyboardInterrupt):
+    reconciler = Reconciler(settings, celery)
+    reconciler.start()
+    try:
+        if workers == 0:
+            with suppress(KeyboardInterrupt):
+                server.run()
+            return
+        # uvicorn re-raises SIGINT/SIGTERM after its shutdown: suppressed here, after the worker has stopped
+        with suppress(KeyboardInterrupt), worker_process(settings, workers):
             server.run()
-        return
-    # uvicorn re-raises SIGINT/SIGTERM after its shutdown: suppressed here, after the worker has stopped
-    with suppress(KeyboardInterrupt), worker_process(settings, workers):
-        server.run()
+    finally:
+        reconciler.stop()
     err_console.print("retamp: stopped")

@@ -4,15 +4,19 @@ A job's progress is counted here, not in the broker: each finished unit of work 
 ``done`` in the same transaction that inserts the unit's marker row (kind ``unit``, id a hash of job and
 unit), so a unit that runs twice counts once. The unit that brings ``done`` to ``total`` ends the job.
 States move queued → running → done, or to cancelled or failed; a finished job stays as it is.
+
+Each start of a unit is counted too (kind ``attempt``, ``done`` holding the count, removed when the unit
+finishes), so a message whose worker is killed every time it runs can be recognised and its job failed.
 """
 
 from __future__ import annotations
 
 import json
+from datetime import datetime
 from typing import Any
 
 from pydantic import ValidationError
-from sqlalchemy import select, update
+from sqlalchemy import delete, select, update
 from sqlalchemy.dialects import postgresql, sqlite
 
 from schemas.records import JOB_STATES, JobRecord, canonical_json, job_id_for, sha256_hex, utc_now
@@ -23,6 +27,9 @@ from services.dataset.tables import table_of, to_row
 MAX_PAGE = 1000
 UNIT_KIND = "unit"
 """Kind of the marker rows of finished units (left out of job listings)."""
+ATTEMPT_KIND = "attempt"
+"""Kind of the rows counting the starts of an unfinished unit (left out of job listings)."""
+HIDDEN_KINDS = (UNIT_KIND, ATTEMPT_KIND)
 ACTIVE_STATES = ("queued", "running")
 FINAL_STATES = ("done", "failed", "cancelled")
 
@@ -88,8 +95,8 @@ def list_jobs(
         raise StoreInputError(f"limit must be in [1, {MAX_PAGE}] and offset at least 0; got {limit}, {offset}")
     table = table_of(JobRecord)
     stmt = select(table)
-    if kind != UNIT_KIND:
-        stmt = stmt.where(table.c.kind != UNIT_KIND)
+    if kind not in HIDDEN_KINDS:
+        stmt = stmt.where(table.c.kind.not_in(HIDDEN_KINDS))
     if state is not None:
         stmt = stmt.where(table.c.state == state)
     if kind is not None:
@@ -148,7 +155,7 @@ def cancel_job(index: SqlIndex, job_id: str) -> JobRecord:
     with index.transaction() as conn:
         result = conn.execute(
             update(table)
-            .where(table.c.job_id == job_id, table.c.state.in_(ACTIVE_STATES), table.c.kind != UNIT_KIND)
+            .where(table.c.job_id == job_id, table.c.state.in_(ACTIVE_STATES), table.c.kind.not_in(HIDDEN_KINDS))
             .values(state="cancelled", updated=utc_now())
         )
     job = get_job(index, job_id)
@@ -167,3 +174,51 @@ def fail_job(index: SqlIndex, job_id: str, error: str) -> JobRecord:
             .values(state="failed", error=error[:2000], updated=utc_now())
         )
     return get_job(index, job_id)
+
+
+def _attempt_id(job_id: str, unit: str) -> str:
+    return sha256_hex(ATTEMPT_KIND, job_id, unit)
+
+
+def begin_attempt(index: SqlIndex, job_id: str, unit: str) -> int:
+    """Count one start of ``unit``; returns its starts since it last finished (1 for the first)."""
+    row = JobRecord(
+        job_id=_attempt_id(job_id, unit), kind=ATTEMPT_KIND, params=canonical_json({"job": job_id, "unit": unit}),
+        done=1,
+    )
+    table = table_of(JobRecord)
+    again = {"done": table.c.done + 1, "updated": utc_now()}
+    with index.transaction() as conn:
+        dialect_insert = postgresql.insert if conn.dialect.name == "postgresql" else sqlite.insert
+        upsert = (
+            dialect_insert(table)
+            .values(**to_row(row))
+            .on_conflict_do_update(index_elements=[table.c.job_id], set_=again)
+            .returning(table.c.done)
+        )
+        starts = conn.execute(upsert).scalar_one()
+    return int(starts)
+
+
+def end_attempt(index: SqlIndex, job_id: str, unit: str) -> None:
+    """Forget the starts of ``unit``: it finished (a later run, e.g. of a resumed job, counts from one)."""
+    table = table_of(JobRecord)
+    with index.transaction() as conn:
+        conn.execute(delete(table).where(table.c.job_id == _attempt_id(job_id, unit)))
+
+
+def claim_stale(index: SqlIndex, kind: str, before: datetime) -> list[str]:
+    """Ids of the queued or running jobs of ``kind`` last updated before ``before``, each claimed by setting
+    ``updated`` to now: of several processes claiming at once, one gets each job, and a job is claimed again
+    only once it has again gone without progress since ``before``."""
+    table = table_of(JobRecord)
+    stale = (table.c.state.in_(ACTIVE_STATES), table.c.kind == kind, table.c.updated < before)
+    with index.transaction() as conn:
+        candidates = list(conn.execute(select(table.c.job_id).where(*stale).order_by(table.c.created)).scalars())
+    claimed: list[str] = []
+    for job_id in candidates:
+        with index.transaction() as conn:
+            result = conn.execute(update(table).where(table.c.job_id == job_id, *stale).values(updated=utc_now()))
+        if result.rowcount == 1:
+            claimed.append(job_id)
+    return claimed

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 
 import pytest
 from fastapi.testclient import TestClient
@@ -126,3 +127,17 @@ def test_an_oversized_body_is_refused(client: TestClient) -> None:
     r = client.post("/scenes", content=b"{" + b" " * (2 << 20) + b"}", headers=JSON)
     assert r.status_code == 413
 
+
+
+def test_an_oversized_chunked_body_without_a_length_is_refused(client: TestClient) -> None:
+    def chunks(n: int) -> Iterator[bytes]:
+        yield b"{"
+        for _ in range(n):
+            yield b" " * 65536
+        yield b"}"
+
+    r = client.post("/scenes", content=chunks(40), headers=JSON)
+    assert "content-length" not in r.request.headers and r.request.headers["transfer-encoding"] == "chunked"
+    assert r.status_code == 413 and "request body over 1048576 bytes" in _detail(r)
+    small = client.post("/scenes", content=chunks(1), headers=JSON)
+    assert small.status_code == 422, small.text  # read whole and parsed: the scene is missing its fields

@@ -5,6 +5,10 @@ Each takes ids, loads the job's parameters from the index, calls one unit of ``s
 counts the unit in the index. A unit enqueues the units it creates before it counts itself, so a worker
 lost in between leaves a duplicate (which writes and counts nothing) rather than a job that never ends.
 A cancelled or failed job's pending units do nothing.
+
+Every start of a unit is counted in the index until the unit finishes; a unit started more than
+``RETAMP_MAX_UNIT_ATTEMPTS`` times (a message whose worker is killed each time it runs, which late
+acknowledgement would otherwise deliver forever) fails its job with that reason instead of running.
 """
 
 from __future__ import annotations
@@ -33,9 +37,12 @@ DROP_UNIT = "retamp.drop_unit"
 Body = Callable[[RetampCelery, DatasetStore, GenerateParams], None]
 
 
-def run_unit(task: Task, job_id: str, unit: str, body: Body) -> str:
+def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object) -> str:
     """Run ``body`` for a live job; retry unexpected errors (a database restarting, say) up to the cap, then
-    fail the job. Errors of retamp (bad input, missing rows) and the soft time limit fail it at once."""
+    fail the job. Errors of retamp (bad input, missing rows) and the soft time limit fail it at once.
+
+    ``args`` are the task's arguments after the job id: with the task's name they name the unit whose
+    starts are counted."""
     app = cast(RetampCelery, task.app)
     try:
         store = app.store()
@@ -47,8 +54,21 @@ def run_unit(task: Task, job_id: str, unit: str, body: Body) -> str:
         raise
     if job.state in jobs.FINAL_STATES:
         return job.state
+    attempt = ":".join([task.name, *map(str, args)])
+    try:
+        starts = jobs.begin_attempt(store.index, job_id, attempt)
+    except Exception as exc:
+        _retry(task, exc)
+        raise
+    cap = app.settings.max_unit_attempts
+    if starts > cap:
+        jobs.fail_job(store.index, job_id, f"{unit}: started {starts} times without finishing (at most {cap}, "
+                      "RETAMP_MAX_UNIT_ATTEMPTS): its worker was lost each time (killed, out of memory, or over the "
+                      "hard time limit)")
+        return "failed"
     try:
         body(app, store, GenerateParams.from_json(jobs.job_params(job)))
+        jobs.end_attempt(store.index, job_id, attempt)
     except (RetampError, SoftTimeLimitExceeded) as exc:
         jobs.fail_job(store.index, job_id, f"{unit}: {type(exc).__name__}: {exc}")
         return "failed"
@@ -86,7 +106,7 @@ def plan_root(self: Task, job_id: str, index: int) -> str:
         store.write_unit([config], [])
         _plan(app, store, params, job_id, config, 0)
 
-    return run_unit(self, job_id, f"root {index}", body)
+    return run_unit(self, job_id, f"root {index}", body, index)
 
 
 @shared_task(name=PLAN_UNIT, bind=True, max_retries=MAX_RETRIES)
@@ -96,7 +116,7 @@ def plan_configuration(self: Task, job_id: str, configuration_id: str, level: in
     def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
         _plan(app, store, params, job_id, store.get_configuration(configuration_id), level)
 
-    return run_unit(self, job_id, f"plan {configuration_id[:12]}", body)
+    return run_unit(self, job_id, f"plan {configuration_id[:12]}", body, configuration_id, level)
 
 
 def _plan(
@@ -123,7 +143,7 @@ def drop_from_plan(self: Task, job_id: str, plan_id: str, level: int) -> str:
         lost = params.drops - len(dropped.children)
         jobs.complete_unit(store.index, job_id, f"drop:{plan_id}", lost * subtree_units(params, level + 1))
 
-    return run_unit(self, job_id, f"drop {plan_id[:12]}", body)
+    return run_unit(self, job_id, f"drop {plan_id[:12]}", body, plan_id, level)
 
 
 __all__ = [
