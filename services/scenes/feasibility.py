@@ -5,7 +5,8 @@
 1. *Contacts*, at the start (robots at ``start_q``, boxes at their starts) and at the end (robots at
    ``home``, boxes at their goals): a robot may touch nothing except, with its tool, the box it holds;
    boxes may touch each other and obstacles, but not sink more than :data:`PENETRATION_TOL` into them;
-   no box may touch a workspace wall.
+   no box may touch a workspace wall, except a held one at the start: the walls do not catch a box
+   while it is held (as in simulation), so a box carried over a wall is fine until it is released.
 2. *Supports*: every box not held rests, at its start and at its goal, on the floor or on an obstacle
    with ``support=True``: its lowest corner within :data:`REST_TOL` of the support's top face and its
    centre above that face. Tilted boxes (after a drop) count by their lowest corner.
@@ -126,7 +127,7 @@ def check(scene: SceneConfig, model: mujoco.MjModel | None = None) -> Feasibilit
         f"start contacts ({len(scene.robots)} robots at start joints, {len(scene.objects)} boxes at starts, "
         f"{len(scene.obstacles)} obstacles): robots touch nothing, boxes sink ≤ {PENETRATION_TOL * 1e3:.0f} mm",
         "goal contacts (robots at home, boxes at goals): same rules",
-        "workspace: every start and goal centre inside the workspace bounds (the walls)",
+        "workspace: every goal centre and every start centre of a box not held inside the workspace bounds",
         f"supports: every box not held rests on the floor or a support obstacle at start and goal "
         f"(gap ≤ {REST_TOL * 1e3:.0f} mm, centre over the support)",
         "reachability: a top-down grasp with a collision-free IK solution and approach of some robot at every "
@@ -134,7 +135,7 @@ def check(scene: SceneConfig, model: mujoco.MjModel | None = None) -> Feasibilit
     ]
     both: tuple[Which, ...] = ("start", "goal")
     for obj in scene.objects:
-        for which in both:
+        for which in both[1:] if obj.held_by is not None else both:
             pose = _pose(obj, which)
             if not scene.workspace.contains(pose.pos):
                 reasons.append(
@@ -341,6 +342,7 @@ class _World:
         self._set("start" if which == "start" else "home", which)
         g1, g2, dist = self._collide()
         held = {(o.held_by, f"object {o.id!r}") for o in self.scene.objects if o.held_by is not None}
+        held_boxes = {box for _, box in held} if which == "start" else set()
         worst: dict[tuple[str, str, str], float] = {}
         for a, b, d in zip(g1, g2, dist, strict=True):
             if self.robot_of[b] >= 0 > self.robot_of[a]:
@@ -353,6 +355,8 @@ class _World:
             elif la.startswith("workspace wall") or lb.startswith("workspace wall"):
                 kind = "wall"
                 la, lb = (lb, la) if la.startswith("workspace wall") else (la, lb)
+                if la in held_boxes:
+                    continue
             elif d < -PENETRATION_TOL:
                 kind = "penetration"
                 la, lb = sorted((la, lb))

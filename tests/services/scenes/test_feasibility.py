@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from schemas import ObjectConfig, Obstacle, Pose, RobotConfig, SceneConfig
+from schemas import Bounds, ObjectConfig, Obstacle, Pose, RobotConfig, SceneConfig
 from services.kinematics import ee_world, matrix_pose, object_in_ee, pose_matrix
 from services.scenes.builder import build, initial_data
 from services.scenes.feasibility import MAX_GRASP_WIDTH, check, grasp_poses, reachable_robots
@@ -174,6 +174,28 @@ def test_held_box_consistent_with_its_grasp_is_fine_and_inconsistent_is_named() 
     off = held.model_copy(update={"start": Pose(pos=(T_obj[0, 3] + 0.02, T_obj[1, 3], T_obj[2, 3]))})
     reasons = check(one_arm_scene(robots=[robot], objects=[off])).reasons
     assert any("object 'b0'" in r and "held by 'r0'" in r and "20.0 mm" in r for r in reasons)
+
+
+def test_held_box_may_start_beyond_the_walls_but_a_free_box_may_not() -> None:
+    robot = RobotConfig(id="r0", base=Pose(pos=(0.0, 0.0, 0.0)))
+    T_ee = ee_world(robot, robot.home)
+    T_obj = T_ee.copy()
+    T_obj[:3, 3] += T_ee[:3, 2] * 0.03
+    top = float(T_obj[2, 3]) - 0.1  # the ceiling wall lies below the held box
+    held = ObjectConfig(
+        id="b0",
+        size=(0.06, 0.06, 0.06),
+        start=matrix_pose(T_obj),
+        goal=Pose(pos=(0.5, 0.0, 0.03)),
+        held_by="r0",
+        grasp=matrix_pose(object_in_ee(T_ee, T_obj)),
+    )
+    workspace = Bounds(lo=(-1.0, -1.0, 0.0), hi=(1.0, 1.0, top))
+    scene = one_arm_scene(robots=[robot], objects=[held], workspace=workspace)
+    assert check(scene).ok, check(scene).reasons
+    free = held.model_copy(update={"held_by": None, "grasp": None})
+    reasons = check(one_arm_scene(robots=[robot], objects=[free], workspace=workspace)).reasons
+    assert any("'b0' start" in r and "outside the workspace" in r for r in reasons)
 
 
 def test_reachable_robots_lists_only_those_in_reach_in_scene_order() -> None:
