@@ -155,41 +155,36 @@ def test_box_lying_on_its_side_is_reachable_through_its_upward_face() -> None:
     assert check(scene).ok, check(scene).reasons
 
 
-def test_held_box_consistent_with_its_grasp_is_fine_and_inconsistent_is_named() -> None:
-    robot = RobotConfig(id="r0", base=Pose(pos=(0.0, 0.0, 0.0)))
+def _held_at_home(robot: RobotConfig) -> ObjectConfig:
+    """A box held by ``robot`` at home: it hangs below the cup, its top face on the EE origin."""
     T_ee = ee_world(robot, robot.home)
     T_obj = T_ee.copy()
-    T_obj[:3, 3] += T_ee[:3, 2] * 0.03  # the box hangs below the cup, its top face on the EE origin
-    grasp = matrix_pose(object_in_ee(T_ee, T_obj))
-    held = ObjectConfig(
+    T_obj[:3, 3] += T_ee[:3, 2] * 0.03
+    return ObjectConfig(
         id="b0",
         size=(0.06, 0.06, 0.06),
         start=matrix_pose(T_obj),
         goal=Pose(pos=(0.5, 0.0, 0.03)),
-        held_by="r0",
-        grasp=grasp,
+        held_by=robot.id,
+        grasp=matrix_pose(object_in_ee(T_ee, T_obj)),
     )
+
+
+def test_held_box_consistent_with_its_grasp_is_fine_and_inconsistent_is_named() -> None:
+    robot = RobotConfig(id="r0", base=Pose(pos=(0.0, 0.0, 0.0)))
+    held = _held_at_home(robot)
+    x, y, z = held.start.pos
     scene = one_arm_scene(robots=[robot], objects=[held])
     assert check(scene).ok, check(scene).reasons
-    off = held.model_copy(update={"start": Pose(pos=(T_obj[0, 3] + 0.02, T_obj[1, 3], T_obj[2, 3]))})
+    off = held.model_copy(update={"start": Pose(pos=(x + 0.02, y, z), quat=held.start.quat)})
     reasons = check(one_arm_scene(robots=[robot], objects=[off])).reasons
     assert any("object 'b0'" in r and "held by 'r0'" in r and "20.0 mm" in r for r in reasons)
 
 
 def test_held_box_may_start_beyond_the_walls_but_a_free_box_may_not() -> None:
     robot = RobotConfig(id="r0", base=Pose(pos=(0.0, 0.0, 0.0)))
-    T_ee = ee_world(robot, robot.home)
-    T_obj = T_ee.copy()
-    T_obj[:3, 3] += T_ee[:3, 2] * 0.03
-    top = float(T_obj[2, 3]) - 0.1  # the ceiling wall lies below the held box
-    held = ObjectConfig(
-        id="b0",
-        size=(0.06, 0.06, 0.06),
-        start=matrix_pose(T_obj),
-        goal=Pose(pos=(0.5, 0.0, 0.03)),
-        held_by="r0",
-        grasp=matrix_pose(object_in_ee(T_ee, T_obj)),
-    )
+    held = _held_at_home(robot)
+    top = held.start.pos[2] - 0.1  # the ceiling wall lies below the held box
     workspace = Bounds(lo=(-1.0, -1.0, 0.0), hi=(1.0, 1.0, top))
     scene = one_arm_scene(robots=[robot], objects=[held], workspace=workspace)
     assert check(scene).ok, check(scene).reasons
