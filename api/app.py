@@ -16,13 +16,17 @@ from fastapi import FastAPI
 from api import errors
 from api.deps import Dispatcher
 from api.limits import MAX_BODY_BYTES, BodyCap
-from api.routes import health, jobs, models, plans, rank, scenes, stats
+from api.plots import PlotCache
+from api.routes import dashboard, health, jobs, models, plans, rank, scenes, stats
 from retamp import __version__
 from retamp.errors import InvalidInputError
 from retamp.settings import DEVELOPMENT_TOKEN, Settings, get_settings
 from services.dataset.store import DatasetStore
 
-ROUTERS = (health.router, scenes.router, jobs.router, plans.router, stats.router, rank.router, models.router)
+ROUTERS = (
+    health.router, scenes.router, jobs.router, plans.router, stats.router, rank.router, models.router,
+    dashboard.router,
+)
 ENVIRONMENTS = ("development", "production")
 
 
@@ -65,6 +69,7 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
         lifespan=lifespan,
     )
     app.state.settings = settings
+    app.state.plots = PlotCache()
     errors.install(app)
     app.add_middleware(BodyCap, limit=MAX_BODY_BYTES)
 

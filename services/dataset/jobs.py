@@ -16,7 +16,7 @@ from datetime import datetime
 from typing import Any
 
 from pydantic import ValidationError
-from sqlalchemy import delete, select, update
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.dialects import postgresql, sqlite
 
 from schemas.records import JOB_STATES, JobRecord, canonical_json, job_id_for, sha256_hex, utc_now
@@ -103,6 +103,15 @@ def list_jobs(
         stmt = stmt.where(table.c.kind == kind)
     stmt = stmt.order_by(table.c.created.desc(), table.c.job_id).limit(limit).offset(offset)
     return index.fetch(JobRecord, stmt)
+
+
+def count_by_state(index: SqlIndex) -> dict[str, int]:
+    """Number of jobs in each state (every state listed, markers left out)."""
+    table = table_of(JobRecord)
+    stmt = select(table.c.state, func.count()).where(table.c.kind.not_in(HIDDEN_KINDS)).group_by(table.c.state)
+    counts = dict.fromkeys(JOB_STATES, 0)
+    counts.update({state: int(n) for state, n in index.rows(stmt)})
+    return counts
 
 
 def job_params(job: JobRecord) -> dict[str, Any]:
