@@ -6,7 +6,8 @@ called free) and the false-alarm rate. Planning, per family (husky 2×2, conveyo
 shelf 2×3), for ST-RRT* and the OMPL baseline: a greedy sequence search with a 10 s budget per scene;
 success = at least one plan that passed MuJoCo validation; medians of the compute time per planned
 sequence (motions, MuJoCo validation and failures included) and per task (the motions of one task that was
-planned, validation excluded). ``--quick`` uses fewer states and scenes (under a minute once compiled).
+planned, validation excluded). ``--quick`` uses fewer states and scenes (under a minute once compiled);
+``--collision-only`` runs just the collision part.
 """
 
 from __future__ import annotations
@@ -91,6 +92,15 @@ def planning(planner: str, scenes: int, budget_s: float, max_plans: int) -> dict
     return out
 
 
+def _collision_goals(result: dict[str, Any]) -> dict[str, bool]:
+    return {
+        "collision_checks_per_s >= 2e6": result["collision_checks_per_s"] >= 2e6,
+        "speedup_vs_mujoco >= 50": result["speedup_vs_mujoco"] >= 50,
+        "false_negatives == 0": result["false_negatives"] == 0,
+        "false_alarm_rate <= 0.05": result["false_alarm_rate"] <= 0.05,
+    }
+
+
 def _median(values: list[float]) -> float | None:
     return round(statistics.median(values), 4) if values else None
 
@@ -98,12 +108,19 @@ def _median(values: list[float]) -> float | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer states and scenes")
+    parser.add_argument("--collision-only", action="store_true", help="only the collision core against MuJoCo")
     args = parser.parse_args()
     states, scenes, ompl_scenes = (20_000, 1, 1) if args.quick else (100_000, 10, 4)
     budget = 4.0 if args.quick else BUDGET_S
     t0 = time.perf_counter()
     result: dict[str, Any] = {"benchmark": "planner", "quick": args.quick, "search_budget_s": budget}
     result.update(collision(states))
+    result["goals"] = _collision_goals(result)
+    if args.collision_only:
+        result["wall_s"] = round(time.perf_counter() - t0, 1)
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return
     strrt = planning("strrt", scenes, budget, max_plans=3)
     ompl = planning("ompl-rrtconnect", ompl_scenes, budget, max_plans=3)
     result["task_plan_median_s"] = _median([f["task_plan_median_s"] for f in strrt.values() if f["task_plan_median_s"]])
@@ -116,10 +133,7 @@ def main() -> None:
         "families": ompl,
     }
     result["goals"] = {
-        "collision_checks_per_s >= 2e6": result["collision_checks_per_s"] >= 2e6,
-        "speedup_vs_mujoco >= 50": result["speedup_vs_mujoco"] >= 50,
-        "false_negatives == 0": result["false_negatives"] == 0,
-        "false_alarm_rate <= 0.05": result["false_alarm_rate"] <= 0.05,
+        **result["goals"],
         "task_plan_median_s <= 0.02": (result["task_plan_median_s"] or 1e9) <= 0.02,
         "conveyor 4x3 sequence median <= 0.5 s": (strrt["conveyor"]["sequence_plan_median_s"] or 1e9) <= 0.5,
         "success >= 0.95 per family": all(v["success_rate"] >= 0.95 for v in strrt.values()),
