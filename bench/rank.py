@@ -31,6 +31,7 @@ SCOPE = "conveyor"
 
 def _ensure_model(data: Path, quick: bool) -> dict[str, Any]:
     from retamp.settings import Settings
+    from schemas.records import PlanFilter
     from services.dataset.store import DatasetStore
     from services.learning import registry
     from services.learning.errors import NoActiveModelError
@@ -46,9 +47,14 @@ def _ensure_model(data: Path, quick: bool) -> dict[str, Any]:
         except NoActiveModelError:
             pass
         t0 = time.perf_counter()
-        params = GenerateParams(family=SCOPE, configs=2 if quick else 4, drops=1, plans=5, depth=1, seed=0,
-                                budget_s=3.0)
-        summary = generate(params, store)
+        valid = 0
+        for configs in (3, 6, 12):
+            params = GenerateParams(family=SCOPE, configs=configs, drops=0 if quick else 1, plans=6, depth=1,
+                                    seed=0, budget_s=3.0)
+            valid = generate(params, store).valid_plans
+            with_plans = {p.configuration_id for p in store.list_plans(PlanFilter(status="success"), limit=1000)}
+            if len(with_plans) >= 2:
+                break
         t1 = time.perf_counter()
         outcome = train_and_register(store, TrainParams(scope=SCOPE, epochs=3 if quick else 10))
         return {
@@ -56,7 +62,7 @@ def _ensure_model(data: Path, quick: bool) -> dict[str, Any]:
             "trained_here": True,
             "note": "no active model in the data folder: generated a tiny dataset with the real pipeline and "
             "trained the full architecture on it for a few epochs (its predictions are not meaningful)",
-            "generated_plans": summary.valid_plans,
+            "generated_valid_plans": valid,
             "generate_s": round(t1 - t0, 1),
             "train_s": round(time.perf_counter() - t1, 1),
         }
