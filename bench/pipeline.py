@@ -3,9 +3,10 @@
 Prints one JSON object. On husky 2×2 scenes: ``drops_per_cpu_minute`` (execute to the dropping step,
 release, settle, build and check g¹; CPU time of this process), ``replans_per_cpu_minute`` (valid re-plans
 found per CPU minute by a search for 10 plans from each feasible g¹; a g¹ whose sequence space is empty
-counts its CPU time and no plans), and ``storage_share`` (writing and indexing over the wall time of a
-whole ``generate`` job with the command's defaults: 10 plans per configuration, a 10 s search budget;
-each unit pays three fsyncs, of the file, its folder and the WAL). ``--quick`` uses fewer scenes and drops.
+counts its CPU time and no plans), and ``storage_share`` (writing and indexing over the wall time of
+``generate`` jobs with the command's defaults — 10 plans per configuration, a 10 s search budget, 2 drops,
+depth 1 — one per family into one store, with each family's share beside it; each unit pays three fsyncs,
+of the file, its folder and SQLite's WAL). ``--quick`` uses fewer scenes and drops.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from schemas import FAMILIES
 
 GOALS = {"drops_per_cpu_minute": 300.0, "replans_per_cpu_minute": 30.0, "storage_share": 0.02}
 
@@ -81,20 +84,33 @@ def drops_and_replans(scenes: int, drops_per_plan: int) -> dict[str, Any]:
     }
 
 
-def storage(configs: int) -> dict[str, Any]:
+def storage(families: tuple[str, ...], configs: int) -> dict[str, Any]:
+    """One generate job per family into one store; the share over all of them and per family."""
     from retamp.settings import get_settings
     from services.dataset.store import open_store
     from services.pipeline.generate import GenerateParams, generate
 
-    with tempfile.TemporaryDirectory() as tmp:
-        params = GenerateParams(family="husky", configs=configs, drops=2, depth=1, seed=11, robots=2, objects=2)
-        with open_store(get_settings(data=Path(tmp))) as store:
-            summary = generate(params, store)
+    per_family: dict[str, dict[str, Any]] = {}
+    wall = stored = 0.0
+    plans = 0
+    with tempfile.TemporaryDirectory() as tmp, open_store(get_settings(data=Path(tmp))) as store:
+        for family in families:
+            summary = generate(GenerateParams(family=family, configs=configs, drops=2, depth=1, seed=11), store)
+            wall += summary.wall_s
+            stored += summary.storage_s
+            plans += summary.plans
+            per_family[family] = {
+                "wall_s": round(summary.wall_s, 3),
+                "storage_s": round(summary.storage_s, 3),
+                "storage_share": round(summary.storage_s / summary.wall_s, 4) if summary.wall_s else None,
+                "plans": summary.plans,
+            }
     return {
-        "generate_wall_s": round(summary.wall_s, 3),
-        "storage_s": round(summary.storage_s, 3),
-        "storage_share": round(summary.storage_s / summary.wall_s, 4) if summary.wall_s else None,
-        "generate_plans": summary.plans,
+        "generate_wall_s": round(wall, 3),
+        "storage_s": round(stored, 3),
+        "storage_share": round(stored / wall, 4) if wall else None,
+        "generate_plans": plans,
+        "storage_by_family": per_family,
     }
 
 
@@ -103,10 +119,11 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer scenes and drops")
     args = parser.parse_args()
     t0 = time.perf_counter()
-    scenes, per_plan, configs = (3, 5, 1) if args.quick else (8, 20, 3)
+    scenes, per_plan, configs = (3, 5, 1) if args.quick else (8, 20, 2)
+    families = ("husky", "conveyor") if args.quick else FAMILIES
     result: dict[str, Any] = {"benchmark": "pipeline", "quick": args.quick, "scene": "husky 2x2"}
     result.update(drops_and_replans(scenes, per_plan))
-    result.update(storage(configs))
+    result.update(storage(families, configs))
     result["goals"] = {
         "drops_per_cpu_minute >= 300": (result["drops_per_cpu_minute"] or 0) >= GOALS["drops_per_cpu_minute"],
         "replans_per_cpu_minute >= 30": (result["replans_per_cpu_minute"] or 0) >= GOALS["replans_per_cpu_minute"],
