@@ -8,7 +8,8 @@ Order of work per state, cheapest and likeliest first, exiting at the first coll
 links (distal first) against the static boxes (the floor is one comparison), then self-collision,
 then robot pairs. Broad phase: per-state arm bounds (pairs), per-link and per-group bounding spheres,
 per-group capsules (segment-segment and point-segment distances), then the spheres themselves, which
-are moved to the world frame only when their group is hit.
+are moved to the world frame only when their group is hit. In self and robot–robot checks a group that
+covers a capsule geom is that capsule (``grp_cap``): exact, without the spheres' excess.
 
 FK: the Menagerie chain of :mod:`services.kinematics.ur5e` (its ``LOCAL_FRAMES`` and ``JOINT_AXES``,
 not a copy of the numbers) in :func:`_fk`: all eight frames in registers, quarter-turn body rotations as
@@ -395,6 +396,51 @@ def _seg_seg_d2(W: Array, ra: int, ga: int, rb: int, gb: int) -> float:  # pragm
     return x * x + y * y + z * z
 
 
+@njit(cache=True, fastmath=_FAST, inline="always")
+def _groups_hit(
+    Fr: Array,
+    sph: Array,
+    wsph: Array,
+    gs: IntArray,
+    gl: IntArray,
+    placed: IntArray,
+    st: int,
+    wseg: Array,
+    rho: Array,
+    cap: Array,
+    d2: float,
+    ra: int,
+    ga: int,
+    rb: int,
+    gb: int,
+) -> bool:  # pragma: no cover - compiled
+    """Whether group ``ga`` of robot ``ra`` hits group ``gb`` of robot ``rb`` (segments placed, ``d2`` apart).
+
+    Two capsule groups are their capsules (segment distance); a capsule and a sphere group, each sphere
+    against the capsule; otherwise sphere pairs, after each sphere of ``ga`` against ``gb``'s capsule bound.
+    """
+    ca = cap[ra, ga]
+    cb = cap[rb, gb]
+    if ca > 0.0 and cb > 0.0:
+        return d2 < (ca + cb) * (ca + cb)
+    if ca > 0.0 or cb > 0.0:
+        rs, gsph, rc, gc, c = (rb, gb, ra, ga, ca) if ca > 0.0 else (ra, ga, rb, gb, cb)
+        _ensure(Fr, sph, wsph, gs, gl, placed, rs, gsph, st)
+        for x in range(gs[rs, gsph], gs[rs, gsph + 1]):
+            if _pt_seg_d2(wsph, rs, x, wseg, rc, gc) < (wsph[rs, x, 3] + c) ** 2:
+                return True
+        return False
+    _ensure(Fr, sph, wsph, gs, gl, placed, ra, ga, st)
+    _ensure(Fr, sph, wsph, gs, gl, placed, rb, gb, st)
+    for x in range(gs[ra, ga], gs[ra, ga + 1]):
+        if _pt_seg_d2(wsph, ra, x, wseg, rb, gb) >= (wsph[ra, x, 3] + rho[rb, gb]) ** 2:
+            continue
+        for y in range(gs[rb, gb], gs[rb, gb + 1]):
+            if _ss(wsph, ra, x, wsph, rb, y):
+                return True
+    return False
+
+
 # ------------------------------------------------------------------------------------------- core
 
 
@@ -428,6 +474,7 @@ def _run(
     seg = world.grp_seg
     chain = world.grp_chain
     rho = world.grp_rho
+    cap = world.grp_cap
     wseg = world.wseg
     sstamp = world.seg_stamp
     ngrp = world.n_grp
@@ -556,20 +603,11 @@ def _run(
                     gb = spairs[r, p, 1]
                     if not _ss(wg, r, ga, wg, r, gb):
                         continue
-                    if _seg_seg_d2(wseg, r, ga, r, gb) >= (rho[r, ga] + rho[r, gb]) ** 2:
+                    d2 = _seg_seg_d2(wseg, r, ga, r, gb)
+                    if d2 >= (rho[r, ga] + rho[r, gb]) ** 2:
                         continue
-                    _ensure(Fr, sph, wsph, gs, gl, placed, r, ga, st)
-                    _ensure(Fr, sph, wsph, gs, gl, placed, r, gb, st)
-                    for x in range(gs[r, ga], gs[r, ga + 1]):
-                        if _pt_seg_d2(wsph, r, x, wseg, r, gb) >= (wsph[r, x, 3] + rho[r, gb]) ** 2:
-                            continue
-                        for y in range(gs[r, gb], gs[r, gb + 1]):
-                            if _ss(wsph, r, x, wsph, r, y):
-                                hit = True
-                                break
-                        if hit:
-                            break
-                    if hit:
+                    if _groups_hit(Fr, sph, wsph, gs, gl, placed, st, wseg, rho, cap, d2, r, ga, r, gb):
+                        hit = True
                         break
                 if hit:
                     break
@@ -610,20 +648,11 @@ def _run(
                                 for gb in range(lg[b, lb], lg[b, lb + 1]):
                                     if not _ss(wg, a, ga, wg, b, gb):
                                         continue
-                                    if _seg_seg_d2(wseg, a, ga, b, gb) >= (rho[a, ga] + rho[b, gb]) ** 2:
+                                    d2 = _seg_seg_d2(wseg, a, ga, b, gb)
+                                    if d2 >= (rho[a, ga] + rho[b, gb]) ** 2:
                                         continue
-                                    _ensure(Fr, sph, wsph, gs, gl, placed, a, ga, st)
-                                    _ensure(Fr, sph, wsph, gs, gl, placed, b, gb, st)
-                                    for x in range(gs[a, ga], gs[a, ga + 1]):
-                                        if _pt_seg_d2(wsph, a, x, wseg, b, gb) >= (wsph[a, x, 3] + rho[b, gb]) ** 2:
-                                            continue
-                                        for y in range(gs[b, gb], gs[b, gb + 1]):
-                                            if _ss(wsph, a, x, wsph, b, y):
-                                                hit = True
-                                                break
-                                        if hit:
-                                            break
-                                    if hit:
+                                    if _groups_hit(Fr, sph, wsph, gs, gl, placed, st, wseg, rho, cap, d2, a, ga, b, gb):
+                                        hit = True
                                         break
                                 if hit:
                                     break

@@ -45,8 +45,9 @@ from services.kinematics.ur5e import BODY_NAMES, JOINT_NAMES
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-DEFAULT_MARGIN = 0.002
-"""Safety margin (m) added to every sphere radius."""
+DEFAULT_MARGIN = 0.001
+"""Safety margin (m) added to every sphere radius (and exact capsule): two parts the model calls apart are
+at least 2 mm apart in MuJoCo's geometry, twice the 1 mm penetration the trajectory validation tolerates."""
 DEFAULT_EXCESS = 0.001
 """How far (m) a covering sphere may stick out beyond a capsule or cylinder it covers (before margin)."""
 DEFAULT_TOOL_EXCESS = 0.005
@@ -78,6 +79,10 @@ class SphereModel:
     self_pairs: IntArray
     """``(P, 2)`` group pairs ``a < b`` that MuJoCo's filter lets collide (every sphere pair in them)."""
     margin: float
+    group_capsule: Array
+    """``(G,)``: for a group covering one capsule geom, the capsule's radius plus the margin (its axis joins
+    the first and the last sphere centre); 0 for every other group. Robot–robot and self checks test such
+    groups as the capsule itself, box checks use the spheres."""
 
     @property
     def count(self) -> int:
@@ -301,7 +306,7 @@ def robot_sphere_model(
     return out
 
 
-COVER_VERSION = 3
+COVER_VERSION = 4
 """Bump when the covering changes: it keys the disk cache."""
 _CACHE_DIR = Path(__file__).resolve().parent / "__pycache__"
 _memory: dict[str, SphereModel] = {}
@@ -310,12 +315,14 @@ _memory: dict[str, SphereModel] = {}
 def _relative(m: SphereModel, base: int) -> SphereModel:
     """The model with body ids counted from the robot's base body (the same in every scene)."""
     bodies = tuple(tuple(b - base for b in bs) for bs in m.group_bodies)
-    return SphereModel(m.spheres, m.group_link, m.group_start, bodies, m.self_pairs, m.margin)
+    return SphereModel(m.spheres, m.group_link, m.group_start, bodies, m.self_pairs, m.margin, m.group_capsule)
 
 
 def _absolute(m: SphereModel, base: int) -> SphereModel:
     bodies = tuple(tuple(b + base for b in bs) for bs in m.group_bodies)
-    return SphereModel(m.spheres.copy(), m.group_link, m.group_start, bodies, m.self_pairs, m.margin)
+    return SphereModel(
+        m.spheres.copy(), m.group_link, m.group_start, bodies, m.self_pairs, m.margin, m.group_capsule.copy()
+    )
 
 
 def _save(key: str, m: SphereModel) -> None:
@@ -333,6 +340,7 @@ def _save(key: str, m: SphereModel) -> None:
             flat=flat,
             self_pairs=m.self_pairs,
             margin=np.array(m.margin),
+            group_capsule=m.group_capsule,
         )
         os.replace(tmp, _CACHE_DIR / f"spheres-{key}.npz")
     except OSError:
@@ -353,6 +361,7 @@ def _load(key: str) -> SphereModel | None:
                 bodies,
                 z["self_pairs"].astype(np.int64).reshape(-1, 2),
                 float(z["margin"]),
+                z["group_capsule"].astype(np.float64),
             )
     except (OSError, KeyError, ValueError):
         return None
@@ -385,7 +394,8 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
         for g in range(model.ngeom)
         if int(model.geom_bodyid[g]) in link_of and (model.geom_contype[g] or model.geom_conaffinity[g])
     ]
-    blocks: list[tuple[int, tuple[int, ...], Array]] = []  # (link, bodies, spheres in link frame)
+    # (link, bodies, spheres in link frame, capsule radius or 0)
+    blocks: list[tuple[int, tuple[int, ...], Array, float]] = []
     merged: dict[int, list[tuple[int, cover.Piece]]] = {}  # link -> (body, piece in link frame)
     for g in geoms:
         b = int(model.geom_bodyid[g])
@@ -395,15 +405,17 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
         T = T_link_inv[link] @ _pose(data.geom_xpos[g], data.geom_xmat[g])
         if int(model.geom_type[g]) in _ROUND or link != TOOL_LINK:
             tol = excess if int(model.geom_type[g]) in _ROUND else tool_excess
-            blocks.append((link, (b,), cover.transform_spheres(_geom_spheres(model, g, tol), T)))
+            capsule = float(model.geom_size[g, 0]) if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_CAPSULE else 0.0
+            blocks.append((link, (b,), cover.transform_spheres(_geom_spheres(model, g, tol), T), capsule))
         else:
             merged.setdefault(link, []).append((b, _moved(_geom_piece(model, g), T)))
     for link, parts in merged.items():
         bodies = tuple(sorted({b for b, _ in parts}))
-        blocks.append((link, bodies, cover.pieces_spheres([p for _, p in parts], tool_excess)))
+        blocks.append((link, bodies, cover.pieces_spheres([p for _, p in parts], tool_excess), 0.0))
 
     if root_of:
-        blocks.extend(_finger_blocks(model, data, rid, fingers, root_of, geoms, tool_body, tool_excess))
+        fingers_blocks = _finger_blocks(model, data, rid, fingers, root_of, geoms, tool_body, tool_excess)
+        blocks.extend((link, bodies, sph, 0.0) for link, bodies, sph in fingers_blocks)
 
     blocks.sort(key=lambda blk: blk[0])
     spheres = np.concatenate([blk[2] for blk in blocks])
@@ -412,7 +424,8 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
     group_start = np.cumsum([0] + [len(blk[2]) for blk in blocks]).astype(np.int64)
     group_bodies = tuple(blk[1] for blk in blocks)
     pairs = _self_pairs(model, group_link, group_bodies)
-    return SphereModel(np.ascontiguousarray(spheres), group_link, group_start, group_bodies, pairs, margin)
+    capsules = np.array([blk[3] + margin if blk[3] > 0.0 else 0.0 for blk in blocks])
+    return SphereModel(np.ascontiguousarray(spheres), group_link, group_start, group_bodies, pairs, margin, capsules)
 
 
 def _finger_blocks(

@@ -3,7 +3,8 @@
 A :class:`World` holds, for ``R`` robots (padded to the largest sphere/group count):
 
 - the sphere models (:mod:`services.collision.spheres`) in link frames, grouped, with local bounding
-  spheres per group and per link, and the self-collision group pairs that mirror MuJoCo's filter;
+  spheres and capsules per group (a capsule geom's group carries the exact capsule), bounding spheres
+  per link, and the self-collision group pairs that mirror MuJoCo's filter;
 - each robot's mount pose, its EE frame in the flange frame, and a configuration-free reach sphere
   (centre on the shoulder-pan axis, radius bounding every sphere) for the arm-level broad phase;
 - static oriented boxes: the floor (a 1 m thick slab under z = 0), the obstacles, and for every
@@ -77,6 +78,7 @@ class World(NamedTuple):
     grp_seg: Array  # (R, G, 2, 3) local segment whose capsule of radius grp_rho holds the group
     grp_rho: Array  # (R, G)
     grp_chain: BoolArray  # (R, G) equal spheres on a line, the first and the last at its ends
+    grp_cap: Array  # (R, G) radius of the exact capsule on grp_seg a group covers (margin in), 0: none
     n_grp: IntArray  # (R,)
     link_grp: IntArray  # (R, 9) group ranges of the links
     link_bound: Array  # (R, 8, 4) local bounding sphere of each link (radius < 0: no spheres)
@@ -202,6 +204,7 @@ def build_world(
     grp_seg = np.zeros((R, G, 2, 3))
     grp_rho = np.zeros((R, G))
     grp_chain = np.zeros((R, G), dtype=np.bool_)
+    grp_cap = np.zeros((R, G))
     n_grp = np.zeros(R, dtype=np.int64)
     link_grp = np.zeros((R, N_LINKS + 1), dtype=np.int64)
     link_bound = np.zeros((R, N_LINKS, 4))
@@ -225,6 +228,11 @@ def build_world(
         for k in range(g):
             grp_bound[r, k] = _bound(m.spheres[m.group_start[k] : m.group_start[k + 1]])
             grp_seg[r, k], grp_rho[r, k] = _capsule(m.spheres[m.group_start[k] : m.group_start[k + 1]])
+            if m.group_capsule[k] > 0.0:  # the capsule's own axis: from the first sphere centre to the last
+                cs = m.spheres[m.group_start[k] : m.group_start[k + 1]]
+                grp_seg[r, k] = cs[[0, -1], :3]
+                grp_rho[r, k] = float(cs[:, 3].max()) + 1e-9
+                grp_cap[r, k] = m.group_capsule[k]
             grp_chain[r, k] = _is_chain(m.spheres[m.group_start[k] : m.group_start[k + 1]])
         link_grp[r] = m.link_groups()
         links = m.links
@@ -321,6 +329,7 @@ def build_world(
         grp_seg=grp_seg,
         grp_rho=grp_rho,
         grp_chain=grp_chain,
+        grp_cap=grp_cap,
         n_grp=n_grp,
         link_grp=link_grp,
         link_bound=link_bound,

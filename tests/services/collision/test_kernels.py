@@ -196,3 +196,37 @@ def test_chain_shortcut_changes_nothing() -> None:
     qs = np.random.default_rng(9).uniform(-3.2, 3.2, size=(20000, 4, 6))
     plain = world._replace(grp_chain=np.zeros_like(world.grp_chain))
     assert np.array_equal(kn.check_batch(world, qs), kn.check_batch(plain, qs))
+
+
+def test_capsule_groups_are_the_capsule_geoms() -> None:
+    import mujoco
+
+    from services.scenes.builder import build
+
+    scene = arm_and_box()
+    model = build(scene, visual=False)
+    world, info = build_world(scene, model)
+    m = info.models[0]
+    caps = [
+        g
+        for g in range(model.ngeom)
+        if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_CAPSULE
+        and (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g])) or "").startswith("r0/")
+    ]
+    marked = np.flatnonzero(m.group_capsule > 0)
+    assert len(marked) == len(caps) > 0
+    for g, geom in zip(marked, caps, strict=True):
+        radius, half = model.geom_size[geom, :2]
+        assert world.grp_cap[0, g] == pytest.approx(radius + m.margin)
+        p0, p1 = world.grp_seg[0, g]
+        assert float(np.linalg.norm(p1 - p0)) == pytest.approx(2 * half)
+
+
+def test_exact_capsules_only_drop_sphere_excess() -> None:
+    """A capsule lies inside its spheres: testing it exactly flags a subset of the states the spheres flag."""
+    world, _ = build_world(four_arms())
+    qs = np.random.default_rng(10).uniform(-3.2, 3.2, size=(20000, 4, 6))
+    exact = kn.check_batch(world, qs)
+    spheres = kn.check_batch(world._replace(grp_cap=np.zeros_like(world.grp_cap)), qs)
+    assert not (exact & ~spheres).any()
+    assert exact.sum() < spheres.sum()
