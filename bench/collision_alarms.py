@@ -1,0 +1,169 @@
+"""Where the collision core's false alarms come from: per firing pair, how often and how far apart in MuJoCo.
+
+On random states of a scene (:func:`services.collision.validation.sample_states`) it takes the states the
+sphere model calls colliding while MuJoCo has no counted contact, finds which parts of the model fire
+(link against the floor, an obstacle or an object; self pairs and robot pairs by group) and, for self and
+robot pairs, MuJoCo's distance between the geoms of the two groups (``mj_geomDistance``): a few mm is the
+margin and the covers' excess, tens of mm a cover that bulges. Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+
+import mujoco
+import numpy as np
+
+from schemas import SceneConfig
+from services.collision.kernels import _pt_seg_d2, _seg_seg_d2, check_batch, robot_spheres
+from services.collision.spheres import SphereModel
+from services.collision.validation import MujocoChecker, sample_states
+from services.collision.world import KIND_FLOOR, KIND_OBSTACLE, World, WorldInfo, build_world
+from services.scenes.builder import build
+from services.scenes.sampling import sample
+
+Array = np.ndarray
+
+
+def _group_name(model: mujoco.MjModel, m: SphereModel, g: int) -> str:
+    names = [
+        (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "?").split("/", 1)[-1] for b in m.group_bodies[g]
+    ]
+    return "+".join(names)
+
+
+def _geoms(model: mujoco.MjModel, bodies: tuple[int, ...]) -> list[int]:
+    return [
+        g
+        for b in bodies
+        for g in range(model.body_geomadr[b], model.body_geomadr[b] + model.body_geomnum[b])
+        if model.geom_contype[g] or model.geom_conaffinity[g]
+    ]
+
+
+def _gap(model: mujoco.MjModel, data: mujoco.MjData, a: list[int], b: list[int]) -> float:
+    fromto = np.zeros(6)
+    return min(mujoco.mj_geomDistance(model, data, x, y, 0.2, fromto) for x in a for y in b)
+
+
+Bodies = tuple[int, ...]
+
+
+def _groups_hit(world: World, ra: int, A: Array, ga: int, rb: int, B: Array, gb: int) -> bool:
+    """Whether two placed groups (spheres ``A``, ``B``) collide as the kernels test them (exact capsules)."""
+    ca, cb = world.grp_cap[ra, ga], world.grp_cap[rb, gb]
+    W = np.zeros((1, 2, 2, 3))
+    W[0, 0] = A[[0, -1], :3]
+    W[0, 1] = B[[0, -1], :3]
+    if ca > 0.0 and cb > 0.0:
+        return bool(_seg_seg_d2(W, 0, 0, 0, 1) < (ca + cb) ** 2)
+    if ca > 0.0 or cb > 0.0:
+        S, k, c = (B, 1, ca) if ca > 0.0 else (A, 0, cb)
+        P = S.reshape(1, -1, 4)
+        return any(_pt_seg_d2(P, 0, i, W, 0, 1 - k) < (S[i, 3] + c) ** 2 for i in range(len(S)))
+    return bool((np.linalg.norm(A[:, None, :3] - B[None, :, :3], axis=2) < A[:, None, 3] + B[None, :, 3]).any())
+
+
+def _firing(world: World, info: WorldInfo, model: mujoco.MjModel, qs: Array) -> list[tuple[str, Bodies, Bodies]]:
+    """``(label, bodies, other bodies)`` of every part of the model that collides in state ``qs``.
+
+    The other bodies are empty for a box (the floor, an obstacle, an object).
+    """
+    R = world.n_robots
+    sph = [robot_spheres(world, r, qs[r]) for r in range(R)]
+    grp = [np.repeat(np.arange(world.n_grp[r]), np.diff(world.grp_start[r, : world.n_grp[r] + 1])) for r in range(R)]
+    out: list[tuple[str, Bodies, Bodies]] = []
+    for r in range(R):
+        m = info.models[r]
+        for b in range(world.box_c.shape[0]):
+            if not world.box_on[b] or world.box_t0[b] > 0.0:
+                continue
+            local = (sph[r][:, :3] - world.box_c[b]) @ world.box_rot[b]
+            d = local - np.clip(local, -world.box_h[b], world.box_h[b])
+            hit = ((d**2).sum(axis=1) < sph[r][:, 3] ** 2) & (m.links >= world.box_min_link[r, b])
+            kind = {KIND_FLOOR: "floor", KIND_OBSTACLE: "obstacle"}.get(int(world.box_kind[b]), "object")
+            for g in sorted(set(grp[r][hit].tolist())):
+                out.append((f"{_group_name(model, m, g)} | {kind}", m.group_bodies[g], ()))
+        for ga, gb in world.self_pairs[r, : world.n_self[r]]:
+            if _groups_hit(world, r, sph[r][grp[r] == ga], ga, r, sph[r][grp[r] == gb], gb):
+                label = f"self {_group_name(model, m, ga)} | {_group_name(model, m, gb)}"
+                out.append((label, m.group_bodies[ga], m.group_bodies[gb]))
+    for a in range(R):
+        for b in range(a + 1, R):
+            hit = (
+                np.linalg.norm(sph[a][:, None, :3] - sph[b][None, :, :3], axis=2)
+                < sph[a][:, None, 3] + sph[b][None, :, 3]
+            )
+            for ga, gb in sorted({(int(grp[a][x]), int(grp[b][y])) for x, y in zip(*np.nonzero(hit), strict=True)}):
+                if not _groups_hit(world, a, sph[a][grp[a] == ga], ga, b, sph[b][grp[b] == gb], gb):
+                    continue
+                ma, mb = info.models[a], info.models[b]
+                label = f"pair {_group_name(model, ma, ga)} | {_group_name(model, mb, gb)}"
+                out.append((label, ma.group_bodies[ga], mb.group_bodies[gb]))
+    return out
+
+
+def _row(states: int, gaps: list[float]) -> dict[str, float]:
+    row: dict[str, float] = {"states": states}
+    if gaps:
+        row["gap_median_mm"] = round(1000 * float(np.median(gaps)), 1)
+        row["gap_min_mm"] = round(1000 * float(np.min(gaps)), 1)
+    return row
+
+
+def breakdown(scene: SceneConfig, n: int, near_home: float, seed: int) -> dict[str, object]:
+    model = build(scene, visual=False)
+    world, info = build_world(scene, model)
+    qs = sample_states(scene, n, np.random.default_rng(seed), near_home=near_home)
+    ours = check_batch(world, qs)
+    checker = MujocoChecker(scene, model)
+    deepest = np.array([checker.deepest(q) for q in qs])
+    alarms = np.flatnonzero(ours & (deepest >= 0.0))
+    count: collections.Counter[str] = collections.Counter()
+    gaps: dict[str, list[float]] = collections.defaultdict(list)
+    data = checker.data
+    for i in alarms:
+        data.qpos[checker.qadr] = qs[i]
+        mujoco.mj_kinematics(model, data)
+        seen: set[str] = set()
+        for label, a, b in _firing(world, info, model, qs[i]):
+            if label in seen:
+                continue
+            seen.add(label)
+            count[label] += 1
+            if b:
+                gaps[label].append(_gap(model, data, _geoms(model, a), _geoms(model, b)))
+    free = int((deepest >= 0.0).sum())
+    return {
+        "states": n,
+        "near_home": near_home,
+        "mujoco_free": free,
+        "false_alarms": len(alarms),
+        "false_alarm_rate": round(len(alarms) / free, 4) if free else 0.0,
+        "firing": {
+            label: {
+                "states": c,
+                **({"gap_median_mm": round(1000 * float(np.median(gaps[label])), 1)} if gaps[label] else {}),
+            }
+            for label, c in count.most_common(25)
+        },
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--family", default="conveyor")
+    parser.add_argument("--seed", type=int, default=3)
+    parser.add_argument("--states", type=int, default=5000)
+    args = parser.parse_args()
+    out: dict[str, object] = {}
+    for ee in ("vacuum", "gripper"):
+        scene = sample(args.family, args.seed, end_effector=ee)
+        out[ee] = {f"near_home={near}": breakdown(scene, args.states, near, 11) for near in (0.0, 0.5)}
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
