@@ -20,6 +20,8 @@ from retamp.settings import Settings
 from tests.services.dataset.conftest import PG_DATABASE, PG_HOST, PG_USERS, _reachable
 
 REDIS_URL = "redis://127.0.0.1:6379/13"
+JOBS_REDIS_URL = "redis://127.0.0.1:6379/12"
+"""The job tests' own database: test sessions run side by side on one Redis, and each empties its own."""
 TOKEN = "integration-token"
 
 
@@ -51,18 +53,23 @@ def postgres_url(postgres_admin_url: str) -> Iterator[str]:
         admin.dispose()
 
 
-@pytest.fixture
-def redis_url() -> Iterator[str]:
-    """Redis database 13, emptied before and after (no other tests use it)."""
-    client = redis.Redis.from_url(REDIS_URL)
+def empty_redis(url: str) -> Iterator[str]:
+    """The Redis database of ``url``, emptied before and after (no other tests may use it)."""
+    client = redis.Redis.from_url(url)
     try:
         client.ping()
     except redis.ConnectionError as exc:
-        pytest.fail(f"Redis is not reachable at {REDIS_URL} ({exc}); start it (.ci/run does)")
+        pytest.fail(f"Redis is not reachable at {url} ({exc}); start it (.ci/run does)")
     client.flushdb()
-    yield REDIS_URL
+    yield url
     client.flushdb()
     client.close()
+
+
+@pytest.fixture
+def redis_url() -> Iterator[str]:
+    """Redis database 13 (the training tests'); the job tests override it with :data:`JOBS_REDIS_URL`."""
+    yield from empty_redis(REDIS_URL)
 
 
 @pytest.fixture

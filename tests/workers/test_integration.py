@@ -3,20 +3,26 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import pytest
 from fastapi.testclient import TestClient
 
 from api.app import create_app
 from retamp.settings import Settings
-from tests.workers.conftest import TOKEN, Worker
+from tests.workers.conftest import JOBS_REDIS_URL, TOKEN, Worker, empty_redis
 from workers.app import create_celery
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 TINY = {"drops": 1, "plans": 1, "depth": 1, "seed": 1, "budget_s": 2.0}
 SAMPLED = {"family": "random", "robots": 1, "objects": 1}
+
+
+@pytest.fixture
+def redis_url() -> Iterator[str]:
+    yield from empty_redis(JOBS_REDIS_URL)
 
 
 def wait_for(predicate: Callable[[], Any], timeout_s: float, what: str) -> Any:
@@ -70,7 +76,8 @@ def test_two_workers_share_one_job_and_cancel_stops_its_pending_units(
         job = wait_for(lambda: finished(client, shared["id"]), 150, "the shared job to finish")
         assert job["state"] == "done" and job["done"] == job["total"] == 8, job
         logs = [p.read_text() for p in sorted(tmp_path.glob("worker-*.log"))]
-        assert len(logs) == 2 and all("retamp.root_unit" in log for log in logs), "one worker ran every root unit"
+        planned_a_root = ["retamp.root_unit" in log or "retamp.start_job" in log for log in logs]  # start: root 0
+        assert len(logs) == 2 and all(planned_a_root), "one worker planned every root configuration"
 
         long = client.post("/jobs", json={**SAMPLED, **TINY, "configs": 8, "seed": 2}, headers=AUTH).json()
         wait_for(lambda: client.get(f"/jobs/{long['id']}").json()["done"] >= 1, 90, "the first unit")

@@ -18,7 +18,7 @@ from retamp.settings import Settings
 from services.dataset import jobs
 from services.dataset.store import DatasetStore
 from services.pipeline.params import JOB_KIND, GenerateParams, planned_units
-from tests.workers.conftest import Worker
+from tests.workers.conftest import JOBS_REDIS_URL, Worker, empty_redis
 from tests.workers.test_integration import wait_for
 
 KILLING_WORKER = (
@@ -30,6 +30,11 @@ KILLING_WORKER = (
     "from retamp.cli.main import app\n"
     "app(sys.argv[1:])\n"
 )
+
+
+@pytest.fixture
+def redis_url() -> Iterator[str]:
+    yield from empty_redis(JOBS_REDIS_URL)
 
 
 def _env(settings: Settings, **extra: str) -> dict[str, str]:
@@ -74,7 +79,8 @@ def test_a_unit_that_kills_its_worker_every_time_fails_its_job_past_the_cap(
             proc.wait()
         log.close()
     assert failed.state == "failed" and failed.error is not None, failed
-    assert failed.error.startswith("root 0: started 3 times without finishing (at most 2"), failed.error
+    # the start task plans root 0 itself: both count the start, the first checked names the failure
+    assert failed.error.startswith("start: started 3 times without finishing (at most 2"), failed.error
     assert failed.done == 0 and store.stats().plans == 0
     assert "WorkerLostError" in (tmp_path / "killing-worker.log").read_text()
 

@@ -6,6 +6,11 @@ counts the unit in the index. A unit enqueues the units it creates before it cou
 lost in between leaves a duplicate (which writes and counts nothing) rather than a job that never ends.
 A cancelled or failed job's pending units do nothing.
 
+A task whose unit creates planning units sends all but one and runs that one itself, as that unit (its
+name, its start count, its error label): the start task its first root, a drop its first g¹. A chain of
+units so waits for the broker once per planning unit, not twice, and no task plans more than one
+configuration (the time limits hold as they are).
+
 Every start of a unit is counted in the index until the unit finishes; a unit started more than
 ``RETAMP_MAX_UNIT_ATTEMPTS`` times (a message whose worker is killed each time it runs, which late
 acknowledgement would otherwise deliver forever) fails its job with that reason instead of running.
@@ -17,7 +22,7 @@ from collections.abc import Callable
 from typing import cast
 
 from celery import Task, shared_task
-from celery.exceptions import SoftTimeLimitExceeded
+from celery.exceptions import Retry, SoftTimeLimitExceeded
 
 from retamp.errors import RetampError
 from schemas.records import ConfigurationRecord
@@ -37,12 +42,12 @@ DROP_UNIT = "retamp.drop_unit"
 Body = Callable[[RetampCelery, DatasetStore, GenerateParams], None]
 
 
-def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object) -> str:
+def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object, name: str | None = None) -> str:
     """Run ``body`` for a live job; retry unexpected errors (a database restarting, say) up to the cap, then
     fail the job. Errors of retamp (bad input, missing rows) and the soft time limit fail it at once.
 
-    ``args`` are the task's arguments after the job id: with the task's name they name the unit whose
-    starts are counted."""
+    ``args`` are the unit's arguments after the job id: with its task's ``name`` (default: the running task's)
+    they name the unit whose starts are counted."""
     app = cast(RetampCelery, task.app)
     try:
         store = app.store()
@@ -54,7 +59,7 @@ def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object) -> s
         raise
     if job.state in jobs.FINAL_STATES:
         return job.state
-    attempt = ":".join([task.name, *map(str, args)])
+    attempt = ":".join([name or task.name, *map(str, args)])
     try:
         starts = jobs.begin_attempt(store.index, job_id, attempt)
     except Exception as exc:
@@ -72,6 +77,8 @@ def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object) -> s
     except (RetampError, SoftTimeLimitExceeded) as exc:
         jobs.fail_job(store.index, job_id, f"{unit}: {type(exc).__name__}: {exc}")
         return "failed"
+    except Retry:
+        raise  # from a unit run inside this one: its retry is this task's
     except Exception as exc:
         _retry(task, exc)
         jobs.fail_job(store.index, job_id, f"{unit}: {type(exc).__name__}: {exc} (after {MAX_RETRIES} retries)")
@@ -87,12 +94,15 @@ def _retry(task: Task, exc: Exception) -> None:
 
 @shared_task(name=START_JOB, bind=True, max_retries=MAX_RETRIES)
 def start_job(self: Task, job_id: str) -> str:
-    """Mark the job running and enqueue one root unit per configuration it starts from."""
+    """Mark the job running, enqueue a root unit per configuration it starts from but the first, and plan the
+    first here (one broker hop less per job; the other roots are out for other workers before it starts)."""
 
     def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
         jobs.start_job(store.index, job_id)
-        for i in range(params.configs):
+        for i in range(1, params.configs):
             submit(app, ROOT_UNIT, job_id, i)
+        if params.configs:
+            run_unit(self, job_id, "root 0", _root(job_id, 0), 0, name=ROOT_UNIT)
 
     return run_unit(self, job_id, "start", body)
 
@@ -101,22 +111,30 @@ def start_job(self: Task, job_id: str) -> str:
 def plan_root(self: Task, job_id: str, index: int) -> str:
     """Sample (or load) the job's ``index``-th configuration, store it and plan it."""
 
+    return run_unit(self, job_id, f"root {index}", _root(job_id, index), index)
+
+
+def _root(job_id: str, index: int) -> Body:
     def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
         config = root_configuration(params, store, index)
         store.write_unit([config], [])
         _plan(app, store, params, job_id, config, 0)
 
-    return run_unit(self, job_id, f"root {index}", body, index)
+    return body
 
 
 @shared_task(name=PLAN_UNIT, bind=True, max_retries=MAX_RETRIES)
 def plan_configuration(self: Task, job_id: str, configuration_id: str, level: int) -> str:
     """Plan one stored configuration."""
+    return run_unit(self, job_id, f"plan {configuration_id[:12]}", _stored(job_id, configuration_id, level),
+                    configuration_id, level)
 
+
+def _stored(job_id: str, configuration_id: str, level: int) -> Body:
     def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
         _plan(app, store, params, job_id, store.get_configuration(configuration_id), level)
 
-    return run_unit(self, job_id, f"plan {configuration_id[:12]}", body, configuration_id, level)
+    return body
 
 
 def _plan(
@@ -134,14 +152,19 @@ def _plan(
 
 @shared_task(name=DROP_UNIT, bind=True, max_retries=MAX_RETRIES)
 def drop_from_plan(self: Task, job_id: str, plan_id: str, level: int) -> str:
-    """Drop from one plan; enqueue a plan unit per feasible g¹, count the units lost to the others."""
+    """Drop from one plan; enqueue a plan unit per feasible g¹ but the first, count the units lost to the
+    others, then run the first g¹'s plan unit here."""
 
     def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
         dropped = drop_unit(params, store, store.get_plan(plan_id))
-        for child in dropped.children:
+        for child in dropped.children[1:]:
             submit(app, PLAN_UNIT, job_id, child.configuration_id, level + 1)
         lost = params.drops - len(dropped.children)
         jobs.complete_unit(store.index, job_id, f"drop:{plan_id}", lost * subtree_units(params, level + 1))
+        if dropped.children:
+            first = dropped.children[0].configuration_id
+            run_unit(self, job_id, f"plan {first[:12]}", _stored(job_id, first, level + 1), first, level + 1,
+                     name=PLAN_UNIT)
 
     return run_unit(self, job_id, f"drop {plan_id[:12]}", body, plan_id, level)
 
