@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from schemas import SceneConfig
-from services.collision.kernels import _pt_seg_d2, _seg_seg_d2, check_batch, robot_spheres
+from services.collision.kernels import _pt_seg_d2, _seg_seg_d2, check_batch, robot_spheres, world_frames
 from services.collision.spheres import SphereModel
 from services.collision.validation import MujocoChecker, sample_states
 from services.collision.world import KIND_FLOOR, KIND_OBSTACLE, World, WorldInfo, build_world
@@ -51,18 +51,31 @@ def _gap(model: mujoco.MjModel, data: mujoco.MjData, a: list[int], b: list[int])
 Bodies = tuple[int, ...]
 
 
-def _groups_hit(world: World, ra: int, A: Array, ga: int, rb: int, B: Array, gb: int) -> bool:
-    """Whether two placed groups (spheres ``A``, ``B``) collide as the kernels test them (exact capsules)."""
+def _groups_hit(
+    world: World, seg: list[Array], sph: list[Array], grp: list[Array], a: tuple[int, int], b: tuple[int, int]
+) -> bool:
+    """Whether groups ``a`` and ``b`` (robot, group) collide as the kernels test them (capsules, then spheres)."""
+    (ra, ga), (rb, gb) = a, b
+    A, B = sph[ra][grp[ra] == ga], sph[rb][grp[rb] == gb]
     ca, cb = world.grp_cap[ra, ga], world.grp_cap[rb, gb]
-    W = np.zeros((1, 2, 2, 3))
-    W[0, 0] = A[[0, -1], :3]
-    W[0, 1] = B[[0, -1], :3]
-    if ca > 0.0 and cb > 0.0:
-        return bool(_seg_seg_d2(W, 0, 0, 0, 1) < (ca + cb) ** 2)
-    if ca > 0.0 or cb > 0.0:
-        S, k, c = (B, 1, ca) if ca > 0.0 else (A, 0, cb)
+    ea, eb = ca > 0.0 and world.grp_exact[ra, ga], cb > 0.0 and world.grp_exact[rb, gb]
+    W = np.stack([seg[ra][ga], seg[rb][gb]])[None]
+
+    def capsule_hits(c: float, k: int, S: Array) -> bool:
         P = S.reshape(1, -1, 4)
-        return any(_pt_seg_d2(P, 0, i, W, 0, 1 - k) < (S[i, 3] + c) ** 2 for i in range(len(S)))
+        return any(_pt_seg_d2(P, 0, i, W, 0, k) < (S[i, 3] + c) ** 2 for i in range(len(S)))
+
+    if ca > 0.0 and cb > 0.0:
+        if _seg_seg_d2(W, 0, 0, 0, 1) >= (ca + cb) ** 2:
+            return False
+        if ea and eb:
+            return True
+    if ca > 0.0 and not capsule_hits(ca, 0, B):
+        return False
+    if cb > 0.0 and not capsule_hits(cb, 1, A):
+        return False
+    if ea or eb:
+        return True
     return bool((np.linalg.norm(A[:, None, :3] - B[None, :, :3], axis=2) < A[:, None, 3] + B[None, :, 3]).any())
 
 
@@ -74,6 +87,12 @@ def _firing(world: World, info: WorldInfo, model: mujoco.MjModel, qs: Array) -> 
     R = world.n_robots
     sph = [robot_spheres(world, r, qs[r]) for r in range(R)]
     grp = [np.repeat(np.arange(world.n_grp[r]), np.diff(world.grp_start[r, : world.n_grp[r] + 1])) for r in range(R)]
+    seg = []
+    for r in range(R):
+        F = world_frames(world, r, qs[r])
+        ends = world.grp_seg[r, : world.n_grp[r]]
+        rot = F[world.grp_link[r, : world.n_grp[r]]]
+        seg.append(np.einsum("gij,gej->gei", rot[:, :3, :3], ends) + rot[:, None, :3, 3])
     out: list[tuple[str, Bodies, Bodies]] = []
     for r in range(R):
         m = info.models[r]
@@ -87,7 +106,7 @@ def _firing(world: World, info: WorldInfo, model: mujoco.MjModel, qs: Array) -> 
             for g in sorted(set(grp[r][hit].tolist())):
                 out.append((f"{_group_name(model, m, g)} | {kind}", m.group_bodies[g], ()))
         for ga, gb in world.self_pairs[r, : world.n_self[r]]:
-            if _groups_hit(world, r, sph[r][grp[r] == ga], ga, r, sph[r][grp[r] == gb], gb):
+            if _groups_hit(world, seg, sph, grp, (r, int(ga)), (r, int(gb))):
                 label = f"self {_group_name(model, m, ga)} | {_group_name(model, m, gb)}"
                 out.append((label, m.group_bodies[ga], m.group_bodies[gb]))
     for a in range(R):
@@ -97,7 +116,7 @@ def _firing(world: World, info: WorldInfo, model: mujoco.MjModel, qs: Array) -> 
                 < sph[a][:, None, 3] + sph[b][None, :, 3]
             )
             for ga, gb in sorted({(int(grp[a][x]), int(grp[b][y])) for x, y in zip(*np.nonzero(hit), strict=True)}):
-                if not _groups_hit(world, a, sph[a][grp[a] == ga], ga, b, sph[b][grp[b] == gb], gb):
+                if not _groups_hit(world, seg, sph, grp, (a, ga), (b, gb)):
                     continue
                 ma, mb = info.models[a], info.models[b]
                 label = f"pair {_group_name(model, ma, ga)} | {_group_name(model, mb, gb)}"

@@ -9,7 +9,8 @@ links (distal first) against the static boxes (the floor is one comparison), the
 then robot pairs. Broad phase: per-state arm bounds (pairs), per-link and per-group bounding spheres,
 per-group capsules (segment-segment and point-segment distances), then the spheres themselves, which
 are moved to the world frame only when their group is hit. In self and robot–robot checks a group that
-covers a capsule geom is that capsule (``grp_cap``): exact, without the spheres' excess.
+covers a capsule geom is that capsule (``grp_cap``): exact, without the spheres' excess; a cylinder's
+group must be hit both as its spheres and as the capsule that holds the cylinder (tight around its side).
 
 FK: the Menagerie chain of :mod:`services.kinematics.ur5e` (its ``LOCAL_FRAMES`` and ``JOINT_AXES``,
 not a copy of the numbers) in :func:`_fk`: all eight frames in registers, quarter-turn body rotations as
@@ -408,6 +409,7 @@ def _groups_hit(
     wseg: Array,
     rho: Array,
     cap: Array,
+    exact: BoolArray,
     d2: float,
     ra: int,
     ga: int,
@@ -416,20 +418,24 @@ def _groups_hit(
 ) -> bool:  # pragma: no cover - compiled
     """Whether group ``ga`` of robot ``ra`` hits group ``gb`` of robot ``rb`` (segments placed, ``d2`` apart).
 
-    Two capsule groups are their capsules (segment distance); a capsule and a sphere group, each sphere
-    against the capsule; otherwise sphere pairs, after each sphere of ``ga`` against ``gb``'s capsule bound.
+    Each test below is necessary for the geoms to touch, so a hit needs all that apply: the two capsules
+    holding the geoms (``cap``), each exact capsule against the other group's spheres, and, when neither
+    capsule is exact, sphere pairs (after each sphere of ``ga`` against ``gb``'s capsule bound) and each
+    capsule against the other group's spheres.
     """
     ca = cap[ra, ga]
     cb = cap[rb, gb]
     if ca > 0.0 and cb > 0.0:
-        return d2 < (ca + cb) * (ca + cb)
-    if ca > 0.0 or cb > 0.0:
-        rs, gsph, rc, gc, c = (rb, gb, ra, ga, ca) if ca > 0.0 else (ra, ga, rb, gb, cb)
-        _ensure(Fr, sph, wsph, gs, gl, placed, rs, gsph, st)
-        for x in range(gs[rs, gsph], gs[rs, gsph + 1]):
-            if _pt_seg_d2(wsph, rs, x, wseg, rc, gc) < (wsph[rs, x, 3] + c) ** 2:
-                return True
+        if d2 >= (ca + cb) * (ca + cb):
+            return False
+        if exact[ra, ga] and exact[rb, gb]:
+            return True
+    if ca > 0.0 and not _capsule_hits_spheres(Fr, sph, wsph, gs, gl, placed, st, wseg, ca, ra, ga, rb, gb):
         return False
+    if cb > 0.0 and not _capsule_hits_spheres(Fr, sph, wsph, gs, gl, placed, st, wseg, cb, rb, gb, ra, ga):
+        return False
+    if (ca > 0.0 and exact[ra, ga]) or (cb > 0.0 and exact[rb, gb]):
+        return True
     _ensure(Fr, sph, wsph, gs, gl, placed, ra, ga, st)
     _ensure(Fr, sph, wsph, gs, gl, placed, rb, gb, st)
     for x in range(gs[ra, ga], gs[ra, ga + 1]):
@@ -438,6 +444,30 @@ def _groups_hit(
         for y in range(gs[rb, gb], gs[rb, gb + 1]):
             if _ss(wsph, ra, x, wsph, rb, y):
                 return True
+    return False
+
+
+@njit(cache=True, fastmath=_FAST, inline="always")
+def _capsule_hits_spheres(
+    Fr: Array,
+    sph: Array,
+    wsph: Array,
+    gs: IntArray,
+    gl: IntArray,
+    placed: IntArray,
+    st: int,
+    wseg: Array,
+    c: float,
+    rc: int,
+    gc: int,
+    rs: int,
+    gsph: int,
+) -> bool:  # pragma: no cover - compiled
+    """Whether the capsule of radius ``c`` on group ``gc``'s segment overlaps a sphere of group ``gsph``."""
+    _ensure(Fr, sph, wsph, gs, gl, placed, rs, gsph, st)
+    for x in range(gs[rs, gsph], gs[rs, gsph + 1]):
+        if _pt_seg_d2(wsph, rs, x, wseg, rc, gc) < (wsph[rs, x, 3] + c) ** 2:
+            return True
     return False
 
 
@@ -475,6 +505,7 @@ def _run(
     chain = world.grp_chain
     rho = world.grp_rho
     cap = world.grp_cap
+    exact = world.grp_exact
     wseg = world.wseg
     sstamp = world.seg_stamp
     ngrp = world.n_grp
@@ -606,7 +637,7 @@ def _run(
                     d2 = _seg_seg_d2(wseg, r, ga, r, gb)
                     if d2 >= (rho[r, ga] + rho[r, gb]) ** 2:
                         continue
-                    if _groups_hit(Fr, sph, wsph, gs, gl, placed, st, wseg, rho, cap, d2, r, ga, r, gb):
+                    if _groups_hit(Fr, sph, wsph, gs, gl, placed, st, wseg, rho, cap, exact, d2, r, ga, r, gb):
                         hit = True
                         break
                 if hit:
@@ -651,7 +682,9 @@ def _run(
                                     d2 = _seg_seg_d2(wseg, a, ga, b, gb)
                                     if d2 >= (rho[a, ga] + rho[b, gb]) ** 2:
                                         continue
-                                    if _groups_hit(Fr, sph, wsph, gs, gl, placed, st, wseg, rho, cap, d2, a, ga, b, gb):
+                                    if _groups_hit(
+                                        Fr, sph, wsph, gs, gl, placed, st, wseg, rho, cap, exact, d2, a, ga, b, gb
+                                    ):
                                         hit = True
                                         break
                                 if hit:

@@ -80,9 +80,13 @@ class SphereModel:
     """``(P, 2)`` group pairs ``a < b`` that MuJoCo's filter lets collide (every sphere pair in them)."""
     margin: float
     group_capsule: Array
-    """``(G,)``: for a group covering one capsule geom, the capsule's radius plus the margin (its axis joins
-    the first and the last sphere centre); 0 for every other group. Robot–robot and self checks test such
-    groups as the capsule itself, box checks use the spheres."""
+    """``(G,)``: for a group covering one capsule or cylinder geom, the radius plus the margin of a capsule
+    on ``group_axis`` that holds the geom (a capsule geom is that capsule); 0 for every other group."""
+    group_axis: Array
+    """``(G, 2, 3)``: the ends of that capsule's segment in the link frame."""
+    group_exact: NDArray[np.bool_]
+    """``(G,)``: the capsule is the geom itself. Robot–robot and self checks then test the capsule alone;
+    for a cylinder, both its capsule and its spheres must be hit. Box checks use the spheres."""
 
     @property
     def count(self) -> int:
@@ -92,6 +96,20 @@ class SphereModel:
     def links(self) -> IntArray:
         """``(S,)`` link index of each sphere."""
         return np.repeat(self.group_link, np.diff(self.group_start))
+
+    def _replace_bodies(self, bodies: tuple[tuple[int, ...], ...], copy: bool = False) -> SphereModel:
+        c = np.copy if copy else np.asarray
+        return SphereModel(
+            c(self.spheres),
+            self.group_link,
+            self.group_start,
+            bodies,
+            self.self_pairs,
+            self.margin,
+            c(self.group_capsule),
+            c(self.group_axis),
+            c(self.group_exact),
+        )
 
     def link_groups(self) -> IntArray:
         """``(N_LINKS + 1,)`` offsets: link ``l`` owns groups ``[r[l], r[l + 1])``."""
@@ -306,7 +324,7 @@ def robot_sphere_model(
     return out
 
 
-COVER_VERSION = 4
+COVER_VERSION = 5
 """Bump when the covering changes: it keys the disk cache."""
 _CACHE_DIR = Path(__file__).resolve().parent / "__pycache__"
 _memory: dict[str, SphereModel] = {}
@@ -315,14 +333,12 @@ _memory: dict[str, SphereModel] = {}
 def _relative(m: SphereModel, base: int) -> SphereModel:
     """The model with body ids counted from the robot's base body (the same in every scene)."""
     bodies = tuple(tuple(b - base for b in bs) for bs in m.group_bodies)
-    return SphereModel(m.spheres, m.group_link, m.group_start, bodies, m.self_pairs, m.margin, m.group_capsule)
+    return m._replace_bodies(bodies)
 
 
 def _absolute(m: SphereModel, base: int) -> SphereModel:
     bodies = tuple(tuple(b + base for b in bs) for bs in m.group_bodies)
-    return SphereModel(
-        m.spheres.copy(), m.group_link, m.group_start, bodies, m.self_pairs, m.margin, m.group_capsule.copy()
-    )
+    return m._replace_bodies(bodies, copy=True)
 
 
 def _save(key: str, m: SphereModel) -> None:
@@ -341,6 +357,8 @@ def _save(key: str, m: SphereModel) -> None:
             self_pairs=m.self_pairs,
             margin=np.array(m.margin),
             group_capsule=m.group_capsule,
+            group_axis=m.group_axis,
+            group_exact=m.group_exact,
         )
         os.replace(tmp, _CACHE_DIR / f"spheres-{key}.npz")
     except OSError:
@@ -362,6 +380,8 @@ def _load(key: str) -> SphereModel | None:
                 z["self_pairs"].astype(np.int64).reshape(-1, 2),
                 float(z["margin"]),
                 z["group_capsule"].astype(np.float64),
+                z["group_axis"].astype(np.float64),
+                z["group_exact"].astype(np.bool_),
             )
     except (OSError, KeyError, ValueError):
         return None
@@ -394,8 +414,9 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
         for g in range(model.ngeom)
         if int(model.geom_bodyid[g]) in link_of and (model.geom_contype[g] or model.geom_conaffinity[g])
     ]
-    # (link, bodies, spheres in link frame, capsule radius or 0)
-    blocks: list[tuple[int, tuple[int, ...], Array, float]] = []
+    # (link, bodies, spheres in link frame, (capsule radius or 0, its axis in link frame, exact))
+    blocks: list[tuple[int, tuple[int, ...], Array, tuple[float, Array, bool]]] = []
+    none = (0.0, np.zeros((2, 3)), False)
     merged: dict[int, list[tuple[int, cover.Piece]]] = {}  # link -> (body, piece in link frame)
     for g in geoms:
         b = int(model.geom_bodyid[g])
@@ -405,17 +426,16 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
         T = T_link_inv[link] @ _pose(data.geom_xpos[g], data.geom_xmat[g])
         if int(model.geom_type[g]) in _ROUND or link != TOOL_LINK:
             tol = excess if int(model.geom_type[g]) in _ROUND else tool_excess
-            capsule = float(model.geom_size[g, 0]) if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_CAPSULE else 0.0
-            blocks.append((link, (b,), cover.transform_spheres(_geom_spheres(model, g, tol), T), capsule))
+            blocks.append((link, (b,), cover.transform_spheres(_geom_spheres(model, g, tol), T), _capsule(model, g, T)))
         else:
             merged.setdefault(link, []).append((b, _moved(_geom_piece(model, g), T)))
     for link, parts in merged.items():
         bodies = tuple(sorted({b for b, _ in parts}))
-        blocks.append((link, bodies, cover.pieces_spheres([p for _, p in parts], tool_excess), 0.0))
+        blocks.append((link, bodies, cover.pieces_spheres([p for _, p in parts], tool_excess), none))
 
     if root_of:
         fingers_blocks = _finger_blocks(model, data, rid, fingers, root_of, geoms, tool_body, tool_excess)
-        blocks.extend((link, bodies, sph, 0.0) for link, bodies, sph in fingers_blocks)
+        blocks.extend((link, bodies, sph, none) for link, bodies, sph in fingers_blocks)
 
     blocks.sort(key=lambda blk: blk[0])
     spheres = np.concatenate([blk[2] for blk in blocks])
@@ -424,8 +444,25 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
     group_start = np.cumsum([0] + [len(blk[2]) for blk in blocks]).astype(np.int64)
     group_bodies = tuple(blk[1] for blk in blocks)
     pairs = _self_pairs(model, group_link, group_bodies)
-    capsules = np.array([blk[3] + margin if blk[3] > 0.0 else 0.0 for blk in blocks])
-    return SphereModel(np.ascontiguousarray(spheres), group_link, group_start, group_bodies, pairs, margin, capsules)
+    capsules = np.array([blk[3][0] + margin if blk[3][0] > 0.0 else 0.0 for blk in blocks])
+    axes = np.array([blk[3][1] for blk in blocks]).reshape(-1, 2, 3)
+    exact = np.array([blk[3][2] for blk in blocks], dtype=np.bool_)
+    return SphereModel(
+        np.ascontiguousarray(spheres), group_link, group_start, group_bodies, pairs, margin, capsules, axes, exact
+    )
+
+
+def _capsule(model: mujoco.MjModel, g: int, T: Array) -> tuple[float, Array, bool]:
+    """(radius, axis ends in the link frame, exact) of a capsule holding geom ``g`` (radius 0: none).
+
+    A capsule geom is its own; a cylinder lies in the capsule of its radius on its axis between the end
+    discs' centres.
+    """
+    t, size = int(model.geom_type[g]), model.geom_size[g]
+    if t not in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+        return 0.0, np.zeros((2, 3)), False
+    ends = np.array([[0.0, 0.0, -size[1]], [0.0, 0.0, size[1]]]) @ T[:3, :3].T + T[:3, 3]
+    return float(size[0]), ends, t == mujoco.mjtGeom.mjGEOM_CAPSULE
 
 
 def _finger_blocks(

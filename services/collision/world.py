@@ -78,7 +78,8 @@ class World(NamedTuple):
     grp_seg: Array  # (R, G, 2, 3) local segment whose capsule of radius grp_rho holds the group
     grp_rho: Array  # (R, G)
     grp_chain: BoolArray  # (R, G) equal spheres on a line, the first and the last at its ends
-    grp_cap: Array  # (R, G) radius of the exact capsule on grp_seg a group covers (margin in), 0: none
+    grp_cap: Array  # (R, G) radius of a capsule on grp_seg holding the group's geom (margin in), 0: none
+    grp_exact: BoolArray  # (R, G) that capsule is the geom itself
     n_grp: IntArray  # (R,)
     link_grp: IntArray  # (R, 9) group ranges of the links
     link_bound: Array  # (R, 8, 4) local bounding sphere of each link (radius < 0: no spheres)
@@ -151,6 +152,14 @@ def _capsule(spheres: Array) -> tuple[Array, float]:
     return np.stack([p0, p1]), float((dist + r).max() + 1e-12)
 
 
+def _segment_bound(spheres: Array, seg: Array) -> float:
+    """Radius of the capsule on segment ``seg`` ``(2, 3)`` that contains every sphere."""
+    p0, d = seg[0], seg[1] - seg[0]
+    u = np.clip((spheres[:, :3] - p0) @ d / max(float(d @ d), 1e-18), 0.0, 1.0)
+    dist = np.linalg.norm(spheres[:, :3] - (p0 + u[:, None] * d), axis=1)
+    return float((dist + spheres[:, 3]).max()) + 1e-9
+
+
 def _is_chain(spheres: Array) -> bool:
     """Equal spheres whose centres lie on the segment from the first centre to the last one."""
     if len(spheres) < 2 or np.ptp(spheres[:, 3]) > 0.0:
@@ -205,6 +214,7 @@ def build_world(
     grp_rho = np.zeros((R, G))
     grp_chain = np.zeros((R, G), dtype=np.bool_)
     grp_cap = np.zeros((R, G))
+    grp_exact = np.zeros((R, G), dtype=np.bool_)
     n_grp = np.zeros(R, dtype=np.int64)
     link_grp = np.zeros((R, N_LINKS + 1), dtype=np.int64)
     link_bound = np.zeros((R, N_LINKS, 4))
@@ -228,11 +238,12 @@ def build_world(
         for k in range(g):
             grp_bound[r, k] = _bound(m.spheres[m.group_start[k] : m.group_start[k + 1]])
             grp_seg[r, k], grp_rho[r, k] = _capsule(m.spheres[m.group_start[k] : m.group_start[k + 1]])
-            if m.group_capsule[k] > 0.0:  # the capsule's own axis: from the first sphere centre to the last
+            if m.group_capsule[k] > 0.0:  # the geom's capsule: its segment also bounds the spheres
                 cs = m.spheres[m.group_start[k] : m.group_start[k + 1]]
-                grp_seg[r, k] = cs[[0, -1], :3]
-                grp_rho[r, k] = float(cs[:, 3].max()) + 1e-9
+                grp_seg[r, k] = m.group_axis[k]
+                grp_rho[r, k] = _segment_bound(cs, m.group_axis[k])
                 grp_cap[r, k] = m.group_capsule[k]
+                grp_exact[r, k] = m.group_exact[k]
             grp_chain[r, k] = _is_chain(m.spheres[m.group_start[k] : m.group_start[k + 1]])
         link_grp[r] = m.link_groups()
         links = m.links
@@ -330,6 +341,7 @@ def build_world(
         grp_rho=grp_rho,
         grp_chain=grp_chain,
         grp_cap=grp_cap,
+        grp_exact=grp_exact,
         n_grp=n_grp,
         link_grp=link_grp,
         link_bound=link_bound,

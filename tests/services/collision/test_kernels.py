@@ -198,7 +198,7 @@ def test_chain_shortcut_changes_nothing() -> None:
     assert np.array_equal(kn.check_batch(world, qs), kn.check_batch(plain, qs))
 
 
-def test_capsule_groups_are_the_capsule_geoms() -> None:
+def test_capsule_groups_are_the_capsule_and_cylinder_geoms() -> None:
     import mujoco
 
     from services.scenes.builder import build
@@ -207,17 +207,19 @@ def test_capsule_groups_are_the_capsule_geoms() -> None:
     model = build(scene, visual=False)
     world, info = build_world(scene, model)
     m = info.models[0]
-    caps = [
+    kinds = (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER)
+    round_geoms = [
         g
         for g in range(model.ngeom)
-        if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_CAPSULE
+        if int(model.geom_type[g]) in kinds
         and (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g])) or "").startswith("r0/")
     ]
     marked = np.flatnonzero(m.group_capsule > 0)
-    assert len(marked) == len(caps) > 0
-    for g, geom in zip(marked, caps, strict=True):
+    assert len(marked) == len(round_geoms) > 0
+    for g, geom in zip(marked, round_geoms, strict=True):
         radius, half = model.geom_size[geom, :2]
         assert world.grp_cap[0, g] == pytest.approx(radius + m.margin)
+        assert world.grp_exact[0, g] == (int(model.geom_type[geom]) == mujoco.mjtGeom.mjGEOM_CAPSULE)
         p0, p1 = world.grp_seg[0, g]
         assert float(np.linalg.norm(p1 - p0)) == pytest.approx(2 * half)
 
