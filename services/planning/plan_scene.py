@@ -11,6 +11,7 @@ from services.planning.registry import DEFAULT_PLANNER, get_planner
 from services.planning.search import plan_one, search
 from services.planning.sequences import SequenceSpace
 from services.planning.task_plan import PlannedSequence, TaskPlanner
+from services.planning.warmup import ensure_compiled
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,24 @@ def plan_scene(
     seed: int = 0,
     planner: str = DEFAULT_PLANNER,
 ) -> Iterator[Attempt]:
-    """Yield every attempt as it is made (anytime); a given ``sequence`` is planned alone."""
+    """Yield every attempt as it is made (anytime); a given ``sequence`` is planned alone.
+
+    The planner's kernels are compiled first (once per process), so that no budget pays for it.
+    """
+    ensure_compiled()
+    yield from search_scene(scene, sequence, method, budget_s, max_plans, seed, planner)
+
+
+def search_scene(
+    scene: SceneConfig,
+    sequence: Sequence | None = None,
+    method: str = "greedy",
+    budget_s: float = 10.0,
+    max_plans: int = 10,
+    seed: int = 0,
+    planner: str = DEFAULT_PLANNER,
+) -> Iterator[Attempt]:
+    """:func:`plan_scene` without the compilation step."""
     setup = get_planner(planner, scene, seed)
     task_planner = TaskPlanner(scene, setup.motion, setup.checker)
     if sequence is not None:
