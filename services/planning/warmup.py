@@ -14,23 +14,25 @@ _compiled = False
 
 
 def compile_scene() -> SceneConfig:
-    """One arm of each end effector and one box each: exercises every kernel a search calls."""
+    """Two arms facing each other (a vacuum tool and a gripper) whose boxes swap sides: their straight
+    paths cross, so the second arm's moves need the space-time search and not only straight moves."""
+    facing = (0.0, 0.0, 0.0, 1.0)  # yaw of pi
     return SceneConfig(
         family="random",
         seed=0,
         robots=[
             RobotConfig(id="vacuum", base=Pose(pos=(0.0, 0.0, 0.0))),
-            RobotConfig(id="gripper", end_effector="gripper", base=Pose(pos=(1.6, 0.0, 0.0))),
+            RobotConfig(id="gripper", end_effector="gripper", base=Pose(pos=(1.1, 0.0, 0.0), quat=facing)),
         ],
         objects=[
             ObjectConfig(
-                id="a", size=(0.06, 0.06, 0.06), start=Pose(pos=(0.5, 0.0, 0.03)), goal=Pose(pos=(0.0, 0.5, 0.03))
+                id="a", size=(0.06, 0.06, 0.06), start=Pose(pos=(0.45, 0.25, 0.03)), goal=Pose(pos=(0.65, -0.25, 0.03))
             ),
             ObjectConfig(
-                id="b", size=(0.05, 0.05, 0.05), start=Pose(pos=(1.1, 0.0, 0.025)), goal=Pose(pos=(1.6, 0.5, 0.025))
+                id="b", size=(0.06, 0.06, 0.06), start=Pose(pos=(0.65, 0.25, 0.03)), goal=Pose(pos=(0.45, -0.25, 0.03))
             ),
         ],
-        workspace=Bounds(lo=(-1.0, -1.0, 0.0), hi=(2.6, 1.0, 1.5)),
+        workspace=Bounds(lo=(-1.0, -1.0, 0.0), hi=(2.1, 1.0, 1.5)),
     )
 
 
