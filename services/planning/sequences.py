@@ -79,6 +79,8 @@ class SequenceSpace:
     ) -> None:
         self.scene = scene
         self.objects = pending_objects(scene)
+        if not self.objects:
+            raise InvalidInputError("every object is already at its goal: the scene has no task to plan")
         self.options: dict[str, list[Task]] = {}
         for oid in self.objects:
             opts = task_options(scene, reach, oid)

@@ -62,6 +62,14 @@ def test_object_at_its_goal_needs_no_task() -> None:
     assert pending_objects(scene) == ["b0"]
 
 
+def test_scene_with_every_object_at_its_goal_is_refused_with_a_reason() -> None:
+    scene = _scene(1, 1)
+    done = scene.objects[0].model_copy(update={"start": scene.objects[0].goal})
+    scene = scene.model_copy(update={"objects": [done]})
+    with pytest.raises(InvalidInputError, match="already at its goal"):
+        SequenceSpace(scene, _reach_all(scene))
+
+
 def test_neighbours_reassign_swap_and_switch() -> None:
     scene = _scene(2, 2)
     space = SequenceSpace(scene, _reach_all(scene))
