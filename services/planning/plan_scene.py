@@ -32,25 +32,15 @@ def plan_scene(
     max_plans: int = 10,
     seed: int = 0,
     planner: str = DEFAULT_PLANNER,
+    compile_first: bool = True,
 ) -> Iterator[Attempt]:
     """Yield every attempt as it is made (anytime); a given ``sequence`` is planned alone.
 
-    The planner's kernels are compiled first (once per process), so that no budget pays for it.
+    With ``compile_first`` the planner's kernels are compiled before the search (once per process), so
+    that no budget pays for it.
     """
-    ensure_compiled()
-    yield from search_scene(scene, sequence, method, budget_s, max_plans, seed, planner)
-
-
-def search_scene(
-    scene: SceneConfig,
-    sequence: Sequence | None = None,
-    method: str = "greedy",
-    budget_s: float = 10.0,
-    max_plans: int = 10,
-    seed: int = 0,
-    planner: str = DEFAULT_PLANNER,
-) -> Iterator[Attempt]:
-    """:func:`plan_scene` without the compilation step."""
+    if compile_first:
+        ensure_compiled()
     setup = get_planner(planner, scene, seed)
     task_planner = TaskPlanner(scene, setup.motion, setup.checker)
     if sequence is not None:

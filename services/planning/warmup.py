@@ -42,7 +42,7 @@ def ensure_compiled() -> None:
     if _compiled:
         return
     _compiled = True
-    from services.planning.plan_scene import search_scene
+    from services.planning.plan_scene import plan_scene
 
-    for _ in search_scene(compile_scene(), None, "greedy", 600.0, 1, 0):
+    for _ in plan_scene(compile_scene(), None, "greedy", 600.0, 1, 0, compile_first=False):
         break
