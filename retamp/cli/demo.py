@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import secrets
-import signal
 import socket
 import subprocess
 import sys
@@ -26,6 +25,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from retamp.cli.common import DataOption, err_console, fail, print_json
+from retamp.cli.serve import stop
 
 START_TIMEOUT_S = 90.0
 JOB_TIMEOUT_S = 600.0
@@ -188,13 +188,7 @@ def embedded_service(data: Path, port: int, token: str) -> Iterator[str]:
         yield url
     finally:
         with err_console.status("stopping the service"):
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=STOP_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            stop(proc, STOP_TIMEOUT_S)
 
 
 def _healthy(url: str) -> bool:

@@ -41,11 +41,12 @@ def worker_process(
         stop(proc)
 
 
-def stop(proc: subprocess.Popen[bytes]) -> None:
+def stop(proc: subprocess.Popen[bytes], timeout_s: float = WORKER_STOP_S) -> None:
+    """SIGTERM (a warm shutdown), then SIGKILL after ``timeout_s``."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGTERM)
         try:
-            proc.wait(timeout=WORKER_STOP_S)
+            proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
