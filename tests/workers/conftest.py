@@ -14,10 +14,9 @@ from pathlib import Path
 
 import pytest
 import redis
-from sqlalchemy import create_engine, text
 
 from retamp.settings import Settings
-from tests.services.dataset.conftest import PG_DATABASE, PG_HOST, PG_USERS, _reachable
+from tests.postgres import admin_url, fresh_schema
 
 REDIS_URL = "redis://127.0.0.1:6379/13"
 JOBS_REDIS_URL = "redis://127.0.0.1:6379/12"
@@ -27,30 +26,13 @@ TOKEN = "integration-token"
 
 @pytest.fixture(scope="session")
 def postgres_admin_url() -> str:
-    if os.environ.get("RETAMP_SKIP_POSTGRES") == "1":
-        pytest.skip("RETAMP_SKIP_POSTGRES=1: PostgreSQL tests skipped")
-    errors = []
-    for user in PG_USERS:
-        url = f"postgresql+psycopg://{user}@{PG_HOST}/{PG_DATABASE}"
-        error = _reachable(url)
-        if error is None:
-            return url
-        errors.append(f"{url}: {error}")
-    pytest.fail("PostgreSQL is not reachable (" + "; ".join(errors) + "); start it (.ci/run does)")
+    return admin_url()
 
 
 @pytest.fixture
 def postgres_url(postgres_admin_url: str) -> Iterator[str]:
-    schema = f"retamp_test_{uuid.uuid4().hex[:12]}"
-    admin = create_engine(postgres_admin_url)
-    with admin.begin() as conn:
-        conn.execute(text(f'CREATE SCHEMA "{schema}"'))
-    try:
-        yield f"{postgres_admin_url}?options=-csearch_path%3D{schema}"
-    finally:
-        with admin.begin() as conn:
-            conn.execute(text(f'DROP SCHEMA "{schema}" CASCADE'))
-        admin.dispose()
+    with fresh_schema(postgres_admin_url) as url:
+        yield url
 
 
 def empty_redis(url: str) -> Iterator[str]:
