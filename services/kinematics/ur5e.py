@@ -38,12 +38,8 @@ from numpy.typing import ArrayLike, NDArray
 from retamp.errors import InvalidInputError
 from services.kinematics.transforms import (
     as_pose_matrix,
-    pose_error,
     pose_to_matrix,
     rigid_inverse,
-    rot_y,
-    rot_z,
-    wrap_angle,
 )
 
 Array = NDArray[np.float64]
@@ -118,7 +114,8 @@ D6 = float(_LOCAL_POS[7, 1])
 """Wrist 3 origin to the flange, along the wrist-3 axis (attachment_site y)."""
 
 _BASE_IN_MOUNT = LOCAL_FRAMES[0]
-_FLANGE_IN_WRIST3_ROT = LOCAL_FRAMES[7, :3, :3]
+_BASE_IN_MOUNT_INV = rigid_inverse(_BASE_IN_MOUNT)
+_FLANGE_IN_WRIST3_ROT = np.ascontiguousarray(LOCAL_FRAMES[7, :3, :3])
 IK_TOLERANCE = 1e-9
 """A candidate IK solution is kept only when its FK is this close to the target (m and rad)."""
 _CLAMP = 1e-9
@@ -200,38 +197,51 @@ def within_limits(q: ArrayLike, tol: float = 0.0) -> bool:
     return bool(np.all(v >= JOINT_LIMITS[:, 0] - tol) and np.all(v <= JOINT_LIMITS[:, 1] + tol))
 
 
-def _clamped_unit(x: float) -> float | None:
-    """``x`` clamped into [-1, 1] when it is out only by rounding, else None."""
-    if abs(x) <= 1.0:
-        return x
-    return math.copysign(1.0, x) if abs(x) <= 1.0 + _CLAMP else None
-
-
 _SINGULAR = 1e-12
 """|sin q5| below this is the wrist singularity."""
+_OUT = 2.0
+"""What :func:`_clamped` returns for a value out of [-1, 1] by more than rounding."""
 
 
-def _planar(q1: float, q5: float, q6: float, theta: float, w: Array) -> list[Array]:
-    """Both elbow branches for the lift joints, given the wrist-3 origin ``w`` in the shoulder-pan frame.
+@njit(cache=True)
+def _clamped(x: float) -> float:  # pragma: no cover - compiled
+    """``x`` clamped into [-1, 1] when it is out only by rounding, else :data:`_OUT`."""
+    if abs(x) <= 1.0:
+        return x
+    return math.copysign(1.0, x) if abs(x) <= 1.0 + _CLAMP else _OUT
 
-    ``θ = q2 + q3 + q4 + π`` is the summed lift angle; arm-plane angles are measured from z towards x.
+
+@njit(cache=True)
+def _planar(
+    q1: float, q5: float, q6: float, theta: float, wx: float, wz: float, out: Array, n: int
+) -> int:  # pragma: no cover - compiled
+    """Append both elbow branches for the lift joints to ``out`` from row ``n``; return the new count.
+
+    ``(wx, wz)``: the wrist-3 origin in the shoulder-pan frame; ``θ = q2 + q3 + q4 + π`` is the summed lift
+    angle; arm-plane angles are measured from z towards x.
     """
-    u = w[0] - D5 * math.sin(theta)  # wrist-1 origin, relative to the shoulder-lift axis
-    v = w[2] - D5 * math.cos(theta) - D1
-    c3 = _clamped_unit((u * u + v * v - A2 * A2 - A3 * A3) / (2.0 * A2 * A3))
-    if c3 is None:
-        return []
-    out = []
+    u = wx - D5 * math.sin(theta)  # wrist-1 origin, relative to the shoulder-lift axis
+    v = wz - D5 * math.cos(theta) - D1
+    c3 = _clamped((u * u + v * v - A2 * A2 - A3 * A3) / (2.0 * A2 * A3))
+    if c3 == _OUT:
+        return n
     for elbow in (1.0, -1.0):
         q3 = elbow * math.acos(c3)
         q2 = math.atan2(u, v) - math.atan2(A3 * math.sin(q3), A2 + A3 * math.cos(q3)) - math.pi / 2
-        out.append(np.array([q1, q2, q3, theta - math.pi - q2 - q3, q5, q6]))
-    return out
+        out[n, 0] = q1
+        out[n, 1] = q2
+        out[n, 2] = q3
+        out[n, 3] = theta - math.pi - q2 - q3
+        out[n, 4] = q5
+        out[n, 5] = q6
+        n += 1
+    return n
 
 
-def _singular_theta(w: Array) -> float:
+@njit(cache=True)
+def _singular_theta(wx: float, wz: float) -> float:  # pragma: no cover - compiled
     """A summed lift angle that puts the wrist-1 origin at the mid-reach radius √(a2² + a3²), if it can."""
-    cx, cz = w[0], w[2] - D1
+    cx, cz = wx, wz - D1
     rho = math.hypot(cx, cz)
     if rho < 1e-12:
         return 0.0
@@ -239,42 +249,119 @@ def _singular_theta(w: Array) -> float:
     return math.atan2(cx, cz) + math.acos(max(-1.0, min(1.0, cos_rel)))
 
 
-def _candidates(T_base: Array) -> list[Array]:
-    """All analytic branches (shoulder × wrist × elbow) for a flange pose in the base body's frame."""
-    R, p = T_base[:3, :3], T_base[:3, 3]
-    z6 = R[:, 2]  # the flange z axis is the wrist-3 axis
-    p5 = p - D6 * z6  # wrist-3 origin
+@njit(cache=True)
+def _candidates(T_base: Array, out: Array) -> int:  # pragma: no cover - compiled
+    """All analytic branches (shoulder × wrist × elbow) for a flange pose in the base body's frame, written
+    to the rows of ``out`` (8, 6); returns how many."""
+    p5 = np.empty(3)
+    for i in range(3):
+        p5[i] = T_base[i, 3] - D6 * T_base[i, 2]  # wrist-3 origin: the flange z axis is the wrist-3 axis
     r = math.hypot(p5[0], p5[1])
     if r < 1e-12:
-        return []
-    ratio = _clamped_unit(D4 / r)  # the wrist-3 origin lies D4 off the pan axis, along the lift axes
-    if ratio is None:
-        return []
+        return 0
+    ratio = _clamped(D4 / r)  # the wrist-3 origin lies D4 off the pan axis, along the lift axes
+    if ratio == _OUT:
+        return 0
     phi = math.atan2(p5[1], p5[0])
     delta = math.asin(ratio)
-    out: list[Array] = []
+    RF = np.zeros((3, 3))  # R·R_flangeᵀ
+    for i in range(3):
+        for c in range(3):
+            for m in range(3):
+                RF[i, c] += T_base[i, m] * _FLANGE_IN_WRIST3_ROT[c, m]
+    n = 0
     for q1 in (phi - delta, phi - math.pi + delta):
-        Rz1 = rot_z(q1)
-        w = Rz1.T @ p5  # wrist-3 origin in the shoulder-pan frame: (x, D4, z)
-        A = Rz1.T @ R @ _FLANGE_IN_WRIST3_ROT.T  # = Ry(θ)·Rz(q5)·Ry(q6)
+        c1, s1 = math.cos(q1), math.sin(q1)
+        wx = c1 * p5[0] + s1 * p5[1]  # wrist-3 origin in the shoulder-pan frame: (x, D4, z)
+        wz = p5[2]
+        A = np.empty((3, 3))  # Rz(q1)ᵀ·R·R_flangeᵀ = Ry(θ)·Rz(q5)·Ry(q6)
+        for c in range(3):
+            A[0, c] = c1 * RF[0, c] + s1 * RF[1, c]
+            A[1, c] = -s1 * RF[0, c] + c1 * RF[1, c]
+            A[2, c] = RF[2, c]
         s5_abs = math.hypot(A[1, 0], A[1, 2])  # its middle row is (s5·c6, c5, s5·s6)
         for wrist in (1.0, -1.0):
             q5 = math.atan2(wrist * s5_abs, A[1, 1])
+            c5, s5 = math.cos(q5), math.sin(q5)
             if s5_abs > _SINGULAR:
                 q6 = math.atan2(wrist * A[1, 2], wrist * A[1, 0])
-                B = A @ rot_y(q6).T @ rot_z(q5).T  # = Ry(θ)
-                out.extend(_planar(q1, q5, q6, math.atan2(B[0, 2], B[0, 0]), w))
+                c6, s6 = math.cos(q6), math.sin(q6)
+                # B = A·Ry(q6)ᵀ·Rz(q5)ᵀ = Ry(θ); only its first row is needed
+                b0 = A[0, 0] * c6 + A[0, 2] * s6  # (A·Ry(q6)ᵀ)[0, 0]
+                b1 = A[0, 1]  # (A·Ry(q6)ᵀ)[0, 1]
+                B00 = b0 * c5 - b1 * s5
+                B02 = A[0, 2] * c6 - A[0, 0] * s6
+                n = _planar(q1, q5, q6, math.atan2(B02, B00), wx, wz, out, n)
                 continue
             # wrist singularity: wrist-1 and wrist-3 axes are parallel, only θ ± q6 is fixed. Take q6 = 0,
             # or, when that leaves the wrist out of reach, the θ that centres it in the reachable annulus.
-            B = A @ rot_z(q5).T  # = Ry(θ + q6·cos q5)
-            theta0 = math.atan2(B[0, 2], B[0, 0])
-            sols = _planar(q1, q5, 0.0, theta0, w)
-            if not sols:
-                theta = _singular_theta(w)
-                sols = _planar(q1, q5, math.copysign(1.0, A[1, 1]) * (theta0 - theta), theta, w)
-            out.extend(sols)
-    return out
+            B00 = A[0, 0] * c5 - A[0, 1] * s5  # (A·Rz(q5)ᵀ)[0, 0]
+            B02 = A[0, 2]
+            theta0 = math.atan2(B02, B00)
+            m = _planar(q1, q5, 0.0, theta0, wx, wz, out, n)
+            if m == n:
+                theta = _singular_theta(wx, wz)
+                q6 = math.copysign(1.0, A[1, 1]) * (theta0 - theta)
+                m = _planar(q1, q5, q6, theta, wx, wz, out, n)
+            n = m
+    return n
+
+
+@njit(cache=True)
+def _wrap(a: float) -> float:  # pragma: no cover - compiled
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _rotation_error(A: Array, B: Array) -> float:  # pragma: no cover - compiled
+    """Angle (rad) of ``Aᵀ·B`` for the rotation blocks of two poses (atan2 of the skew and trace parts)."""
+    M = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            for m in range(3):
+                M[i, j] += A[m, i] * B[m, j]
+    sx, sy, sz = M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]
+    return math.atan2(0.5 * math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0))
+
+
+@njit(cache=True)
+def _ik_solutions(T: Array, T_base: Array) -> Array:  # pragma: no cover - compiled
+    """The checked, wrapped, distinct IK solutions ``(k, 6)`` for mount-frame flange pose ``T``
+    (``T_base``: the same pose in the base body's frame)."""
+    cands = np.empty((8, 6))
+    n = _candidates(T_base, cands)
+    kept = np.empty((8, 6))
+    k = 0
+    frames = np.empty((8, 4, 4))
+    for i in range(n):
+        c = cands[i]
+        ok = True
+        for j in range(6):
+            c[j] = _wrap(c[j])
+            if c[j] < JOINT_LIMITS[j, 0] or c[j] > JOINT_LIMITS[j, 1]:
+                ok = False
+        if not ok:
+            continue
+        link_frames_into(c, frames)
+        P = frames[7]
+        dx, dy, dz = P[0, 3] - T[0, 3], P[1, 3] - T[1, 3], P[2, 3] - T[2, 3]
+        if math.sqrt(dx * dx + dy * dy + dz * dz) > IK_TOLERANCE:
+            continue
+        if _rotation_error(P, T) > IK_TOLERANCE:
+            continue
+        duplicate = False
+        for m in range(k):
+            far = 0.0
+            for j in range(6):
+                far = max(far, abs(_wrap(c[j] - kept[m, j])))
+            if far < 1e-9:
+                duplicate = True
+                break
+        if duplicate:
+            continue
+        kept[k] = c
+        k += 1
+    return kept[:k].copy()
 
 
 def ik(T_mount_flange: ArrayLike) -> Array:
@@ -288,21 +375,7 @@ def ik(T_mount_flange: ArrayLike) -> Array:
     Use :func:`wrapped_variants` for the ±2π equivalents.
     """
     T = as_pose_matrix(T_mount_flange, "flange target")
-    T_base = rigid_inverse(_BASE_IN_MOUNT) @ T
-    cands = [wrap_angle(c) for c in _candidates(T_base)]
-    cands = [c for c in cands if within_limits(c)]
-    if not cands:
-        return np.zeros((0, 6))
-    poses = fk_batch(np.ascontiguousarray(np.stack(cands)))
-    kept: list[Array] = []
-    for c, P in zip(cands, poses, strict=True):
-        dp, dr = pose_error(P, T)
-        if dp > IK_TOLERANCE or dr > IK_TOLERANCE:
-            continue
-        if any(np.max(np.abs(wrap_angle(c - k))) < 1e-9 for k in kept):
-            continue
-        kept.append(c)
-    return np.stack(kept) if kept else np.zeros((0, 6))
+    return _ik_solutions(T, _BASE_IN_MOUNT_INV @ T)
 
 
 def wrapped_variants(solutions: ArrayLike) -> Array:
@@ -320,6 +393,38 @@ def wrapped_variants(solutions: ArrayLike) -> Array:
     return np.stack(out) if out else np.zeros((0, 6))
 
 
+@njit(cache=True)
+def _nearest_wrapped(sols: Array, ref: Array) -> Array:  # pragma: no cover - compiled
+    """:func:`nearest` with ``wrap``: per solution and joint the ``q + 2πn`` inside the limits closest to
+    ``ref`` (that choice minimises both the largest move and the norm), then the cheapest solution."""
+    two_pi = 2.0 * math.pi
+    best = np.empty(6)
+    best_cost = math.inf
+    cand = np.empty(6)
+    for i in range(sols.shape[0]):
+        for j in range(6):
+            lo, hi = JOINT_LIMITS[j, 0], JOINT_LIMITS[j, 1]
+            n_lo = math.ceil((lo - sols[i, j]) / two_pi)
+            n_hi = math.floor((hi - sols[i, j]) / two_pi)
+            pick = math.nan
+            for n in range(n_lo, n_hi + 1):
+                v = sols[i, j] + two_pi * n
+                if math.isnan(pick) or abs(v - ref[j]) < abs(pick - ref[j]):
+                    pick = v
+            cand[j] = pick
+        worst = 0.0
+        sq = 0.0
+        for j in range(6):
+            d = abs(cand[j] - ref[j])
+            worst = max(worst, d)
+            sq += d * d
+        cost = worst + 1e-9 * math.sqrt(sq)
+        if cost < best_cost:
+            best_cost = cost
+            best[:] = cand
+    return best
+
+
 def nearest(solutions: ArrayLike, q_ref: ArrayLike, *, wrap: bool = True) -> Array | None:
     """The solution closest to ``q_ref`` by the largest single-joint move; None when there is none.
 
@@ -327,8 +432,10 @@ def nearest(solutions: ArrayLike, q_ref: ArrayLike, *, wrap: bool = True) -> Arr
     round. The largest joint move is what sets the duration under a per-step joint-speed limit.
     """
     ref = _joints(q_ref)
-    sols = wrapped_variants(solutions) if wrap else np.asarray(solutions, dtype=np.float64).reshape(-1, 6)
+    sols = np.ascontiguousarray(solutions, dtype=np.float64).reshape(-1, 6)
     if len(sols) == 0:
         return None
+    if wrap:
+        return np.asarray(_nearest_wrapped(sols, ref), dtype=np.float64)
     cost = np.max(np.abs(sols - ref), axis=1) + 1e-9 * np.linalg.norm(sols - ref, axis=1)
     return np.asarray(sols[int(np.argmin(cost))], dtype=np.float64)
