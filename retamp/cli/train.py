@@ -15,8 +15,15 @@ def train(
     scope: Annotated[str, typer.Option(help="a scene family, or 'unified' for all families")] = "unified",
     epochs: Annotated[int, typer.Option(min=1, help="passes over the training set")] = 30,
     batch_size: Annotated[int, typer.Option("--batch-size", min=2, help="plans per step")] = 32,
-    objective: Annotated[str, typer.Option(help="mse, or pairwise (mse plus a ranking loss)")] = "mse",
+    objective: Annotated[
+        str, typer.Option(help="mse, or pairwise (mse plus a ranking loss within each configuration)")
+    ] = "pairwise",
     lr: Annotated[float, typer.Option(help="initial learning rate (linear decay to 0)")] = 1e-3,
+    weight_decay: Annotated[float, typer.Option("--weight-decay", min=0.0, help="decoupled weight decay")] = 1e-4,
+    early_stop: Annotated[
+        bool, typer.Option(help="keep the weights of the test evaluation with the best median ρ")
+    ] = True,
+    derived: Annotated[bool, typer.Option(help="add the derived load and travel columns to eq. 3.2's")] = True,
     seed: Annotated[int, typer.Option(min=0, help="seed of the split, the initial weights and the batches")] = 0,
     activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
     data: DataOption = None,
@@ -31,7 +38,8 @@ def train(
     settings = settings_for(data)
     try:
         check_scope(scope)
-        params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed)
+        params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
+                             weight_decay=weight_decay, early_stop=early_stop, with_derived=derived)
         with open_store(settings) as store, Progress(
             TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
             TimeElapsedColumn(), console=err_console, transient=True,

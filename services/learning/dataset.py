@@ -120,8 +120,9 @@ def _roots(store: DatasetStore, configs: dict[str, ConfigurationRecord]) -> dict
     return roots
 
 
-def load(store: DatasetStore, scope: str) -> TrainingData:
-    """The successful plans of ``scope`` encoded for training; at least two root configurations needed."""
+def load(store: DatasetStore, scope: str, with_derived: bool = True) -> TrainingData:
+    """The successful plans of ``scope`` encoded for training (with the derived columns unless
+    ``with_derived`` is False)."""
     unified = is_unified(scope)
     plans = successful_plans(store, families_of(scope))
     if not plans:
@@ -141,7 +142,7 @@ def load(store: DatasetStore, scope: str) -> TrainingData:
         scene: SceneConfig = configs[cid].scene_config()
         group = by_config[cid]
         sequences: list[Sequence] = [p.sequence_model() for p in group]
-        parts.append(encode(scene, sequences, unified))
+        parts.append(encode(scene, sequences, unified, with_derived))
         makespans += [float(p.makespan or 0) for p in group]
         groups += [g] * len(group)
         row_roots += [roots[cid]] * len(group)

@@ -32,6 +32,7 @@ from services.learning.rank_metrics import kendall, spearman, time_to_best, top1
 from services.learning.ranking import Ranker
 from services.planning.registry import DEFAULT_PLANNER, get_planner
 from services.planning.task_plan import TaskPlanner
+from services.planning.warmup import ensure_compiled
 from services.scenes.sampling import sample
 
 ORDERS = ("predicted", "original", "random")
@@ -187,10 +188,12 @@ def plan_candidates(
 def run(
     store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None
 ) -> list[ConfigurationRun]:
-    """Sample held-out scenes, predict with every model, plan every candidate ``repeats`` times."""
+    """Sample held-out scenes, predict with every model, plan every candidate ``repeats`` times (the
+    planner's kernels compiled first, so no attempt's time includes compiling them)."""
     if not models:
         raise InvalidInputError("no model to evaluate; train one first")
     ranker = Ranker(store)
+    ensure_compiled()
     scenes = held_out_scenes(store, params)
     drawn = []
     for c, scene in enumerate(scenes):

@@ -20,6 +20,10 @@ pg_*        7      p_o^goal: object goal pose, same layout
 a_x,y,z     3      a_o: box size (m)
 ==========  =====  =========================================================================
 
+Both are followed by the :data:`~services.learning.derived.DERIVED_COLUMNS` (11, documented there:
+per-robot loads and tool travel base → object → goal), unless ``derived=False`` (the thesis' features
+alone; a model records its width, so either kind loads and ranks).
+
 Ids are one-hot (an index fed as a number would imply an order between robots that does not exist).
 Rows follow the sequence order and are padded with zeros to :data:`MAX_TASKS` rows; ``padding`` is True on
 padded rows (PyTorch's ``src_key_padding_mask`` convention).
@@ -35,6 +39,7 @@ from numpy.typing import NDArray
 
 from retamp.errors import InvalidInputError
 from schemas import FAMILIES, MAX_OBJECTS, MAX_ROBOTS, SceneConfig, Sequence, Task
+from services.learning.derived import DERIVED_COLUMNS, derived
 
 MAX_TASKS = 8
 """Rows of the input matrix S (thesis: 8)."""
@@ -59,8 +64,10 @@ UNIFIED_COLUMNS: tuple[str, ...] = (*_HEAD, *_FAMILY, *_BODY)
 """Columns of eq. 3.3 (the unified model)."""
 
 
-def columns(unified: bool) -> tuple[str, ...]:
-    return UNIFIED_COLUMNS if unified else SCENE_COLUMNS
+def columns(unified: bool, with_derived: bool = True) -> tuple[str, ...]:
+    """The input columns of a model: eq. 3.2 (3.3 when ``unified``), then the derived ones."""
+    base = UNIFIED_COLUMNS if unified else SCENE_COLUMNS
+    return (*base, *DERIVED_COLUMNS) if with_derived else base
 
 
 @dataclass(frozen=True)
@@ -104,11 +111,13 @@ def task_row(scene: SceneConfig, task: Task, unified: bool) -> NDArray[np.float3
     return np.concatenate([np.asarray(p, dtype=np.float64) for p in parts]).astype(np.float32)
 
 
-def encode(scene: SceneConfig, sequences: Iterable[Sequence], unified: bool) -> SequenceFeatures:
+def encode(
+    scene: SceneConfig, sequences: Iterable[Sequence], unified: bool, with_derived: bool = True
+) -> SequenceFeatures:
     """Encode sequences of one configuration (vectorised: the scene's blocks are gathered by index);
     a sequence that does not fit the scene is refused."""
     seqs = list(sequences)
-    width = len(columns(unified))
+    width = len(columns(unified, with_derived))
     x = np.zeros((len(seqs), MAX_TASKS, width), dtype=np.float32)
     padding = np.ones((len(seqs), MAX_TASKS), dtype=bool)
     robot_index = {r.id: i for i, r in enumerate(scene.robots)}
@@ -145,7 +154,11 @@ def encode(scene: SceneConfig, sequences: Iterable[Sequence], unified: bool) -> 
     x[bi[has2], ti[has2], off + 3 : off + 6] = robots[r2[has2], :3]
     x[bi, ti, off + 6 : off + 12] = robots[r1, 3:]
     x[bi[has2], ti[has2], off + 12 : off + 18] = robots[r2[has2], 3:]
-    x[bi, ti, off + 18 :] = objects[ob]
+    x[bi, ti, off + 18 : off + 35] = objects[ob]
+    if with_derived:
+        grid = np.zeros((3, len(seqs), MAX_TASKS), dtype=np.int64)
+        grid[:, bi, ti] = (r1, r2, ob)
+        x[:, :, off + 35 :] = derived(scene, grid[0], grid[1], grid[2], padding)
     return SequenceFeatures(x, padding)
 
 

@@ -19,7 +19,7 @@ from schemas.records import ModelRecord
 from services.dataset.store import DatasetStore
 from services.learning import registry
 from services.learning.candidates import check_covers, sample_candidates, sequence_space
-from services.learning.features import check_fits, encode
+from services.learning.features import check_fits, columns, encode
 from services.learning.model import MakespanNet
 from services.learning.scopes import UNIFIED, check_scope, is_unified
 from services.learning.targets import unscale
@@ -83,7 +83,9 @@ class Ranker:
     def predict(self, record: ModelRecord, scene: SceneConfig, sequences: list[Sequence]) -> np.ndarray:
         """Predicted makespans (steps) of ``sequences`` in one forward pass."""
         net = self.net(record)
-        features = encode(scene, sequences, is_unified(record.scope))
+        unified = is_unified(record.scope)
+        with_derived = net.arch.n_features == len(columns(unified, True))
+        features = encode(scene, sequences, unified, with_derived)
         if torch.get_num_threads() != self.threads:
             torch.set_num_threads(self.threads)
         with torch.inference_mode():

@@ -16,7 +16,7 @@ from services.learning.model import Architecture, MakespanNet
 
 def _net(seed: int) -> MakespanNet:
     torch.manual_seed(seed)
-    return MakespanNet(Architecture(n_features=56, d_model=16, heads=2, layers=1, feedforward=32, head_hidden=8))
+    return MakespanNet(Architecture(n_features=67, d_model=16, heads=2, layers=1, feedforward=32, head_hidden=8))
 
 
 def _register(store: DatasetStore, seed: int, scope: str = "conveyor", activate: bool = True) -> ModelRecord:
@@ -73,7 +73,7 @@ def test_one_active_model_per_scope_and_the_swap(backend_store: DatasetStore) ->
 
 def test_what_padded_rows_hold_changes_no_prediction() -> None:
     net = _net(9).eval()
-    x = torch.randn(3, 8, 56)
+    x = torch.randn(3, 8, 67)
     padding = torch.ones(3, 8, dtype=torch.bool)
     padding[0, :2] = padding[1, :3] = padding[2, :1] = False
     with torch.no_grad():

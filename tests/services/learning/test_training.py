@@ -44,7 +44,11 @@ def test_training_lowers_the_test_loss_and_registers_the_model(generated: Datase
     assert tests[-1].avg_scaled < tests[0].avg_scaled
     assert {p.name for p in outcome.files} == {"metrics.csv", "metrics.json", "loss_curves.png"}
     metrics = json.loads((outcome.files[0].parent / "metrics.json").read_text())
-    assert metrics["test"]["mse"] == pytest.approx(tests[-1].mse)
+    kept = [r for r in tests if r.step == metrics["kept_step"]][-1]
+    assert metrics["test"]["mse"] == pytest.approx(kept.mse)
+    assert metrics["test"]["median_spearman"] == max(
+        metrics["test"]["median_spearman"], metrics["initial_test"]["median_spearman"]
+    )
     record = registry.active(generated, "conveyor")
     assert record.version == outcome.record.version and record.plans_seen == len(dataset.load(generated, "conveyor"))
     summary = json.loads(record.data_summary)
