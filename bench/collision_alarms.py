@@ -85,8 +85,13 @@ def _firing(world: World, info: WorldInfo, model: mujoco.MjModel, qs: Array) -> 
     The other bodies are empty for a box (the floor, an obstacle, an object).
     """
     R = world.n_robots
+    active = [info.models[r].active(bool(world.held_on[r])) for r in range(R)]
     sph = [robot_spheres(world, r, qs[r]) for r in range(R)]
     grp = [np.repeat(np.arange(world.n_grp[r]), np.diff(world.grp_start[r, : world.n_grp[r] + 1])) for r in range(R)]
+    links = [info.models[r].links for r in range(R)]
+    for r in range(R):  # the groups of the grasp state only (open or closing fingers)
+        keep = active[r][grp[r]]
+        sph[r], grp[r], links[r] = sph[r][keep], grp[r][keep], links[r][keep]
     seg = []
     for r in range(R):
         F = world_frames(world, r, qs[r])
@@ -101,12 +106,12 @@ def _firing(world: World, info: WorldInfo, model: mujoco.MjModel, qs: Array) -> 
                 continue
             local = (sph[r][:, :3] - world.box_c[b]) @ world.box_rot[b]
             d = local - np.clip(local, -world.box_h[b], world.box_h[b])
-            hit = ((d**2).sum(axis=1) < sph[r][:, 3] ** 2) & (m.links >= world.box_min_link[r, b])
+            hit = ((d**2).sum(axis=1) < sph[r][:, 3] ** 2) & (links[r] >= world.box_min_link[r, b])
             kind = {KIND_FLOOR: "floor", KIND_OBSTACLE: "obstacle"}.get(int(world.box_kind[b]), "object")
             for g in sorted(set(grp[r][hit].tolist())):
                 out.append((f"{_group_name(model, m, g)} | {kind}", m.group_bodies[g], ()))
         for ga, gb in world.self_pairs[r, : world.n_self[r]]:
-            if _groups_hit(world, seg, sph, grp, (r, int(ga)), (r, int(gb))):
+            if active[r][ga] and active[r][gb] and _groups_hit(world, seg, sph, grp, (r, int(ga)), (r, int(gb))):
                 label = f"self {_group_name(model, m, ga)} | {_group_name(model, m, gb)}"
                 out.append((label, m.group_bodies[ga], m.group_bodies[gb]))
     for a in range(R):
@@ -176,11 +181,14 @@ def main() -> None:
     parser.add_argument("--family", default="conveyor")
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--states", type=int, default=5000)
+    parser.add_argument("--tool", choices=("vacuum", "gripper"), action="append", help="default: both")
+    parser.add_argument("--near-home", type=float, action="append", help="default: 0 and 0.5")
     args = parser.parse_args()
     out: dict[str, object] = {}
-    for ee in ("vacuum", "gripper"):
+    for ee in args.tool or ("vacuum", "gripper"):
         scene = sample(args.family, args.seed, end_effector=ee)
-        out[ee] = {f"near_home={near}": breakdown(scene, args.states, near, 11) for near in (0.0, 0.5)}
+        nears = args.near_home or (0.0, 0.5)
+        out[ee] = {f"near_home={near}": breakdown(scene, args.states, near, 11) for near in nears}
     print(json.dumps(out, indent=2))
 
 

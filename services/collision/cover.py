@@ -199,15 +199,71 @@ def union_volume(spheres: Array, samples: int = 20000, seed: int = 0) -> float:
     return float(inside.mean() * np.prod(hi - lo))
 
 
+def directions(n: int = 2000) -> Array:
+    """``(n, 3)`` unit vectors spread evenly over the sphere (a Fibonacci lattice)."""
+    k = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * k / n
+    phi = np.pi * (1.0 + 5.0**0.5) * k
+    rho = np.sqrt(1.0 - z * z)
+    return np.column_stack([rho * np.cos(phi), rho * np.sin(phi), z])
+
+
+_DIRS = directions()
+
+
+def support_excess(spheres: Array, points: Array) -> float:
+    """Mean over directions of how far the union of ``spheres`` reaches beyond the hull of ``points``.
+
+    In each direction ``d`` the excess is ``max(c·d + r) - max(p·d)``; its largest value over all ``d``
+    is the farthest any point of the spheres lies from the hull (a tightness score of a cover).
+    """
+    reach = (spheres[:, :3] @ _DIRS.T + spheres[:, 3:4]).max(axis=0)
+    return float((reach - (points @ _DIRS.T).max(axis=0)).mean())
+
+
+def containing_cylinder(points: Array) -> tuple[Array, float]:
+    """``(ends (2, 3), radius)`` of a solid cylinder that contains every point, reaching least beyond them.
+
+    Tried about each principal axis of the points: the centre line through the smallest enclosing
+    circle of the points projected across that axis, the ends at their extent along it.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    R, _, _ = oriented_box(p)
+    best: tuple[float, Array, float] | None = None
+    for k in range(3):
+        a = R[:, k]
+        u, v = R[:, (k + 1) % 3], R[:, (k + 2) % 3]
+        flat = np.column_stack([p @ u, p @ v, np.zeros(len(p))])
+        ball = enclosing_ball(flat)
+        t = p @ a
+        centre = ball[0] * u + ball[1] * v
+        radius = float(np.sqrt(((flat[:, :2] - ball[:2]) ** 2).sum(axis=1).max())) + 1e-9
+        ends = np.stack([centre + t.min() * a, centre + t.max() * a])
+        mid, hh = ends.mean(axis=0), (t.max() - t.min()) / 2.0
+        da = _DIRS @ a
+        reach = _DIRS @ mid + radius * np.sqrt(np.clip(1.0 - da * da, 0.0, 1.0)) + hh * np.abs(da)
+        score = float((reach - (p @ _DIRS.T).max(axis=0)).max())
+        if best is None or score < best[0]:
+            best = (score, ends, radius)
+    assert best is not None
+    return best[1], best[2]
+
+
 def pieces_spheres(
-    pieces: list[Piece], excess: float, slack: float = 0.0, max_slabs: int = 12, max_spheres: int = 24
+    pieces: list[Piece],
+    excess: float,
+    slack: float = 0.0,
+    max_slabs: int = 12,
+    max_spheres: int = 24,
+    tight: bool = False,
 ) -> Array:
     """Spheres covering the union of convex pieces, grown by ``slack``.
 
     Candidates: the principal box of the union cut into slabs along one of its axes, each slab covered
     either by one ball (its cut pieces' enclosing ball: capsule-like shapes) or by its own oriented
     box's cover (:func:`points_spheres`: flat shapes). The candidate with the smallest union volume
-    wins among those with at most ``max_spheres`` spheres (else the one with the fewest).
+    (``tight``: the least :func:`support_excess`) wins among those with at most ``max_spheres``
+    spheres (else the one with the fewest).
     """
     allpts = np.concatenate([v for v, _ in pieces])
     offsets = np.cumsum([0] + [len(v) for v, _ in pieces[:-1]])
@@ -229,6 +285,8 @@ def pieces_spheres(
     fitting = [c for c in candidates if len(c) <= max_spheres]
     if not fitting:
         return min(candidates, key=len)
+    if tight:
+        return min(fitting, key=lambda c: support_excess(c, allpts))
     return min(fitting, key=union_volume)
 
 

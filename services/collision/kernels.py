@@ -4,9 +4,9 @@ Every check is exact on the approximate model: spheres (robots), oriented boxes 
 objects, held boxes). Conventions: functions named ``*_valid`` return True when *free*; every other
 check returns True when something *collides*. A time ``t`` is in trajectory steps.
 
-Order of work per state, cheapest and likeliest first, exiting at the first collision: every robot's
-links (distal first) against the static boxes (the floor is one comparison), then self-collision,
-then robot pairs. Broad phase: per-state arm bounds (pairs), per-link and per-group bounding spheres,
+Order of work per state, cheapest and likeliest first, exiting at the first collision: robot by robot,
+its kinematics, its links (distal first) against the static boxes (the floor is one comparison) and its
+self-collision; then robot pairs. Broad phase: per-state arm bounds (pairs), per-link and per-group bounding spheres,
 per-group capsules (segment-segment and point-segment distances), then the spheres themselves, which
 are moved to the world frame only when their group is hit. In self and robot–robot checks a group that
 covers a capsule geom is that capsule (``grp_cap``): exact, without the spheres' excess; a cylinder's
@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from services.collision.spheres import MODE_HELD, MODE_OPEN
 from services.collision.world import HELD_LINK, KIND_FLOOR, World
 from services.kinematics.ur5e import JOINT_AXES, LOCAL_FRAMES
 
@@ -297,6 +298,8 @@ def _box_vs_robot(
     lg: IntArray,
     gs: IntArray,
     gl: IntArray,
+    gm: IntArray,
+    off: int,
     placed: IntArray,
     st: int,
     r: int,
@@ -306,12 +309,12 @@ def _box_vs_robot(
     bh: Array,
     b: int,
 ) -> bool:  # pragma: no cover - compiled
-    """Whether box ``b`` hits robot ``r``'s links ``<= max_link`` (placed)."""
+    """Whether box ``b`` hits robot ``r``'s links ``<= max_link`` (placed; groups of mode ``off`` left out)."""
     for link in range(max_link + 1):
         if wl[r, link, 3] <= 0.0 or not _sb(wl, r, link, bc, bR, bh, b):
             continue
         for g in range(lg[r, link], lg[r, link + 1]):
-            if not _sb(wg, r, g, bc, bR, bh, b):
+            if gm[r, g] == off or not _sb(wg, r, g, bc, bR, bh, b):
                 continue
             _ensure(Fr, sph, wsph, gs, gl, placed, r, g, st)
             for s in range(gs[r, g], gs[r, g + 1]):
@@ -514,6 +517,7 @@ def _run(
     lg = world.link_grp
     gs = world.grp_start
     gl = world.grp_link
+    gm = world.grp_mode
     spairs = world.self_pairs
     nself = world.n_self
     bc = world.box_c
@@ -538,6 +542,7 @@ def _run(
     act = np.empty((R, nb), dtype=np.int64)  # per robot: the boxes present at t within its reach
     n_act = np.zeros(R, dtype=np.int64)
     t_act = np.nan
+    off = np.empty(R, dtype=np.int64)  # per robot, the group mode that does not count in this state
     for i in range(Q.shape[0]):
         world.stamp[0] += 1
         st = world.stamp[0]
@@ -547,6 +552,8 @@ def _run(
             t_act = t
         ip = i if present.shape[0] > 1 else 0
         ih = i if hon.shape[0] > 1 else 0
+        for r in range(R):
+            off[r] = MODE_OPEN if hon[ih, r] else MODE_HELD
         hit = False
         # --- kinematics, each link (distal first) against the static boxes; then the held box
         for rr in range(R):
@@ -581,6 +588,8 @@ def _run(
                             _place(Fr, r, link + 1, gbd, g, wg)
                         groups_done = True
                     for g in range(lg[r, link], lg[r, link + 1]):
+                        if gm[r, g] == off[r]:
+                            continue
                         if floor:
                             if wg[r, g, 2] - wg[r, g, 3] >= top:
                                 continue
@@ -621,18 +630,15 @@ def _run(
                             break
                     if hit:
                         break
-        # --- self-collision (group pairs MuJoCo checks) and the held box against the own arm
-        if not hit and (what & STATIC) != 0:
-            for r in range(R):
-                if not present[ip, r] or (focus >= 0 and focus != r):
-                    continue
-                if sstamp[r] != st:
-                    _place_groups(Fr, gbd, wg, seg, wseg, gl, ngrp[r], r)
-                    sstamp[r] = st
+            # self-collision (group pairs MuJoCo checks) and the held box against the own arm, before the
+            # next robot's kinematics: a folded arm ends the state early
+            if check:
+                _place_groups(Fr, gbd, wg, seg, wseg, gl, ngrp[r], r)
+                sstamp[r] = st
                 for p in range(nself[r]):
                     ga = spairs[r, p, 0]
                     gb = spairs[r, p, 1]
-                    if not _ss(wg, r, ga, wg, r, gb):
+                    if gm[r, ga] == off[r] or gm[r, gb] == off[r] or not _ss(wg, r, ga, wg, r, gb):
                         continue
                     d2 = _seg_seg_d2(wseg, r, ga, r, gb)
                     if d2 >= (rho[r, ga] + rho[r, gb]) ** 2:
@@ -640,11 +646,10 @@ def _run(
                     if _groups_hit(Fr, sph, wsph, gs, gl, placed, st, wseg, rho, cap, exact, d2, r, ga, r, gb):
                         hit = True
                         break
-                if hit:
-                    break
                 # link 6 (wrist 3 and the tool) is rigid with the held box: not tested against it
-                if hnow[r] and _box_vs_robot(Fr, sph, wsph, wl, wg, lg, gs, gl, placed, st, r, 5, hc, hR, hw, r):
-                    hit = True
+                if not hit and hnow[r]:
+                    hit = _box_vs_robot(Fr, sph, wsph, wl, wg, lg, gs, gl, gm, off[r], placed, st, r, 5, hc, hR, hw, r)
+                if hit:
                     break
         # --- robot pairs
         if not hit and (what & PAIRS) != 0:
@@ -674,10 +679,10 @@ def _run(
                             if wl[b, lb, 3] <= 0.0 or not _ss(wl, a, la, wl, b, lb):
                                 continue
                             for ga in range(lg[a, la], lg[a, la + 1]):
-                                if not _ss(wg, a, ga, wl, b, lb):
+                                if gm[a, ga] == off[a] or not _ss(wg, a, ga, wl, b, lb):
                                     continue
                                 for gb in range(lg[b, lb], lg[b, lb + 1]):
-                                    if not _ss(wg, a, ga, wg, b, gb):
+                                    if gm[b, gb] == off[b] or not _ss(wg, a, ga, wg, b, gb):
                                         continue
                                     d2 = _seg_seg_d2(wseg, a, ga, b, gb)
                                     if d2 >= (rho[a, ga] + rho[b, gb]) ** 2:
@@ -694,9 +699,13 @@ def _run(
                         if hit:
                             break
                     if not hit and hnow[a]:
-                        hit = _box_vs_robot(Fr, sph, wsph, wl, wg, lg, gs, gl, placed, st, b, 7, hc, hR, hw, a)
+                        hit = _box_vs_robot(
+                            Fr, sph, wsph, wl, wg, lg, gs, gl, gm, off[b], placed, st, b, 7, hc, hR, hw, a
+                        )
                     if not hit and hnow[b]:
-                        hit = _box_vs_robot(Fr, sph, wsph, wl, wg, lg, gs, gl, placed, st, a, 7, hc, hR, hw, b)
+                        hit = _box_vs_robot(
+                            Fr, sph, wsph, wl, wg, lg, gs, gl, gm, off[a], placed, st, a, 7, hc, hR, hw, b
+                        )
                     if not hit and hnow[a] and hnow[b]:
                         hit = _bb(hc, hR, hw, a, hc, hR, hw, b)
                     if hit:

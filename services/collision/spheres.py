@@ -4,16 +4,22 @@ Each sphere lives in one of the eight frames of :data:`services.kinematics.ur5e.
 0 ``base`` … 6 ``wrist_3_link``; tool geoms are rigid with ``wrist_3_link`` and are put in link 6).
 The covering rules are in :mod:`services.collision.cover`; every radius then grows by ``margin``.
 
-Groups: each capsule/cylinder/sphere geom is one group; a link's meshes and boxes are merged into one
-(the 2F-85 base and mount); each moving subtree of the tool is one group (the 2F-85 driver+coupler and
-spring link+follower+pad on each side).
+Groups: each rigid geom is one group; each moving subtree of the tool is one group (the 2F-85
+driver+coupler and spring link+follower+pad on each side), twice (see below). A rigid tool mesh (the
+2F-85 base and mount) also carries the capsule of a cylinder that contains it, a second test that a
+contact must pass (tight around the side, where the spheres bulge).
 
-The 2F-85 fingers move: they are covered over the whole closing range. The closing is simulated once
-on a copy of the model (gravity and contacts off, the finger actuator ramped from open to closed, every
-step recorded); each finger geom's convex hull is taken in the wrist-3 frame at samples ≤ 3 mm apart,
-the range is split into sub-ranges, and each sub-range's hull positions are covered together
-(:func:`~services.collision.cover.pieces_spheres`), grown by half the longest path a vertex runs
-between two samples (a rigid motion moves no interior point farther than its farthest vertex).
+The 2F-85 fingers move, and each moving subtree has two covers chosen by the grasp state
+(``group_mode``): while its robot holds nothing the fingers are open (the model's reference pose, that
+of the ``start`` keyframe: nothing in retamp closes them), covered geom by geom at that pose
+(:data:`MODE_OPEN`); while it holds a box they may be anywhere on the closing range (:data:`MODE_HELD`).
+The closing is simulated once on a copy of the model (gravity and contacts off, the finger actuator
+ramped from open to closed, every step recorded); each finger geom's convex hull is taken in the
+wrist-3 frame at samples ≤ 3 mm apart, the range is split into sub-ranges, and each sub-range's hull
+positions are covered together (:func:`~services.collision.cover.pieces_spheres`), grown by half the
+longest path a vertex runs between two samples (a rigid motion moves no interior point farther than its
+farthest vertex). The open cover is grown by the farthest a vertex moves in the first
+:data:`OPEN_BAND` of the closing.
 
 Covers are cached in memory and on disk (``__pycache__/spheres-*.npz``, keyed by the robot's geometry,
 the tolerances and :data:`COVER_VERSION`).
@@ -57,8 +63,14 @@ N_LINKS = 8
 _KEEP_STEP = 0.003
 _SUB_RANGES = (1, 2, 4)
 _MAX_FINGER_SPHERES = 48
+_MAX_TOOL_SPHERES = 32
 _CLOSE_STEPS = 1000
 _HOLD_STEPS = 300
+MODE_ALWAYS, MODE_OPEN, MODE_HELD = 0, 1, 2
+"""``group_mode`` values: the group counts in every state; only while its robot holds nothing (open
+fingers); only while it holds a box (fingers anywhere on their closing range)."""
+OPEN_BAND = 0.0005
+"""How far (m) a finger vertex may be from its open position and still be inside the open cover."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +99,8 @@ class SphereModel:
     group_exact: NDArray[np.bool_]
     """``(G,)``: the capsule is the geom itself. Robot–robot and self checks then test the capsule alone;
     for a cylinder, both its capsule and its spheres must be hit. Box checks use the spheres."""
+    group_mode: IntArray
+    """``(G,)``: when the group counts (:data:`MODE_ALWAYS`, :data:`MODE_OPEN`, :data:`MODE_HELD`)."""
 
     @property
     def count(self) -> int:
@@ -109,7 +123,12 @@ class SphereModel:
             c(self.group_capsule),
             c(self.group_axis),
             c(self.group_exact),
+            c(self.group_mode),
         )
+
+    def active(self, holding: bool) -> NDArray[np.bool_]:
+        """``(G,)``: the groups that count while the robot holds a box (``holding``) or nothing."""
+        return np.asarray(self.group_mode != (MODE_OPEN if holding else MODE_HELD))
 
     def link_groups(self) -> IntArray:
         """``(N_LINKS + 1,)`` offsets: link ``l`` owns groups ``[r[l], r[l + 1])``."""
@@ -324,7 +343,7 @@ def robot_sphere_model(
     return out
 
 
-COVER_VERSION = 5
+COVER_VERSION = 8
 """Bump when the covering changes: it keys the disk cache."""
 _CACHE_DIR = Path(__file__).resolve().parent / "__pycache__"
 _memory: dict[str, SphereModel] = {}
@@ -359,6 +378,7 @@ def _save(key: str, m: SphereModel) -> None:
             group_capsule=m.group_capsule,
             group_axis=m.group_axis,
             group_exact=m.group_exact,
+            group_mode=m.group_mode,
         )
         os.replace(tmp, _CACHE_DIR / f"spheres-{key}.npz")
     except OSError:
@@ -382,6 +402,7 @@ def _load(key: str) -> SphereModel | None:
                 z["group_capsule"].astype(np.float64),
                 z["group_axis"].astype(np.float64),
                 z["group_exact"].astype(np.bool_),
+                z["group_mode"].astype(np.int64),
             )
     except (OSError, KeyError, ValueError):
         return None
@@ -414,10 +435,9 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
         for g in range(model.ngeom)
         if int(model.geom_bodyid[g]) in link_of and (model.geom_contype[g] or model.geom_conaffinity[g])
     ]
-    # (link, bodies, spheres in link frame, (capsule radius or 0, its axis in link frame, exact))
-    blocks: list[tuple[int, tuple[int, ...], Array, tuple[float, Array, bool]]] = []
+    # (link, bodies, spheres in link frame, (capsule radius or 0, its axis in link frame, exact), mode)
+    blocks: list[tuple[int, tuple[int, ...], Array, tuple[float, Array, bool], int]] = []
     none = (0.0, np.zeros((2, 3)), False)
-    merged: dict[int, list[tuple[int, cover.Piece]]] = {}  # link -> (body, piece in link frame)
     for g in geoms:
         b = int(model.geom_bodyid[g])
         if b in root_of:
@@ -426,16 +446,15 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
         T = T_link_inv[link] @ _pose(data.geom_xpos[g], data.geom_xmat[g])
         if int(model.geom_type[g]) in _ROUND or link != TOOL_LINK:
             tol = excess if int(model.geom_type[g]) in _ROUND else tool_excess
-            blocks.append((link, (b,), cover.transform_spheres(_geom_spheres(model, g, tol), T), _capsule(model, g, T)))
+            sph = cover.transform_spheres(_geom_spheres(model, g, tol), T)
+            blocks.append((link, (b,), sph, _capsule(model, g, T), MODE_ALWAYS))
         else:
-            merged.setdefault(link, []).append((b, _moved(_geom_piece(model, g), T)))
-    for link, parts in merged.items():
-        bodies = tuple(sorted({b for b, _ in parts}))
-        blocks.append((link, bodies, cover.pieces_spheres([p for _, p in parts], tool_excess), none))
+            sph, cyl = _tool_cover(_moved(_geom_piece(model, g), T), tool_excess)
+            blocks.append((link, (b,), sph, cyl, MODE_ALWAYS))
 
     if root_of:
         fingers_blocks = _finger_blocks(model, data, rid, fingers, root_of, geoms, tool_body, tool_excess)
-        blocks.extend((link, bodies, sph, none) for link, bodies, sph in fingers_blocks)
+        blocks.extend((link, bodies, sph, none, mode) for link, bodies, sph, mode in fingers_blocks)
 
     blocks.sort(key=lambda blk: blk[0])
     spheres = np.concatenate([blk[2] for blk in blocks])
@@ -447,9 +466,50 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
     capsules = np.array([blk[3][0] + margin if blk[3][0] > 0.0 else 0.0 for blk in blocks])
     axes = np.array([blk[3][1] for blk in blocks]).reshape(-1, 2, 3)
     exact = np.array([blk[3][2] for blk in blocks], dtype=np.bool_)
+    modes = np.array([blk[4] for blk in blocks], dtype=np.int64)
     return SphereModel(
-        np.ascontiguousarray(spheres), group_link, group_start, group_bodies, pairs, margin, capsules, axes, exact
+        np.ascontiguousarray(spheres),
+        group_link,
+        group_start,
+        group_bodies,
+        pairs,
+        margin,
+        capsules,
+        axes,
+        exact,
+        modes,
     )
+
+
+def _rigid_spheres(model: mujoco.MjModel, g: int, T: Array, excess: float) -> Array:
+    """Spheres covering geom ``g`` at pose ``T`` (a mesh: its tightest cover by support excess)."""
+    if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_MESH:
+        return cover.pieces_spheres(
+            [_moved(_geom_piece(model, g), T)], excess, max_spheres=_MAX_TOOL_SPHERES, tight=True
+        )
+    return cover.transform_spheres(_geom_spheres(model, g, excess), T)
+
+
+def _tool_cover(piece: cover.Piece, excess: float) -> tuple[Array, tuple[float, Array, bool]]:
+    """Spheres and a containing capsule of a rigid tool part (a mesh or box, link frame).
+
+    The spheres are the tighter (:func:`~services.collision.cover.support_excess`) of the part's own
+    cover and the cover of its containing cylinder; the capsule is that cylinder's (side tight).
+    """
+    verts = piece[0]
+    own = cover.pieces_spheres([piece], excess, max_spheres=_MAX_TOOL_SPHERES, tight=True)
+    ends, radius = cover.containing_cylinder(verts)
+    axis = ends[1] - ends[0]
+    half = float(np.linalg.norm(axis)) / 2.0
+    z = axis / max(2.0 * half, 1e-12)
+    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = ends.mean(axis=0)
+    cyl = cover.transform_spheres(cover.cylinder_cover(radius, max(half, 1e-6), excess), T)
+    best = min((own, cyl), key=lambda c: cover.support_excess(c, verts))
+    return best, (radius, ends, False)
 
 
 def _capsule(model: mujoco.MjModel, g: int, T: Array) -> tuple[float, Array, bool]:
@@ -474,17 +534,17 @@ def _finger_blocks(
     geoms: list[int],
     tool_body: int,
     excess: float,
-) -> list[tuple[int, tuple[int, ...], Array]]:
-    """One group per moving subtree, covering its geometry over a free closing (see the module doc).
+) -> list[tuple[int, tuple[int, ...], Array, int]]:
+    """Two groups per moving subtree: its open cover and its cover over a free closing (module doc).
 
     Of the recorded steps, a sample is kept whenever some vertex has moved ``_KEEP_STEP`` since the
-    last kept one; the cover is grown by half the longest path a vertex runs between two kept samples
-    (a rigid motion moves no interior point farther than the farthest vertex).
+    last kept one; the closing cover is grown by half the longest path a vertex runs between two kept
+    samples (a rigid motion moves no interior point farther than the farthest vertex).
     """
     samples = _finger_samples(model, rid, fingers)
     adr = np.array([model.jnt_qposadr[j] for j in fingers])
     local = {g: _geom_piece(model, g) for g in geoms if int(model.geom_bodyid[g]) in root_of}
-    out: list[tuple[int, tuple[int, ...], Array]] = []
+    out: list[tuple[int, tuple[int, ...], Array, int]] = []
     for root in sorted(set(root_of.values())):
         mine = [g for g in local if root_of[int(model.geom_bodyid[g])] == root]
         if not mine:
@@ -508,6 +568,12 @@ def _finger_blocks(
                 path[:] = 0.0
                 kept.append(k)
         bodies = tuple(sorted({int(model.geom_bodyid[g]) for g in mine}))
+        moved = np.linalg.norm(track - track[0], axis=2).max(axis=1)
+        beyond = moved > OPEN_BAND
+        band = float(moved[: int(np.argmax(beyond)) if beyond.any() else len(moved)].max())
+        open_cover = np.concatenate([_rigid_spheres(model, g, poses[0][gi], excess) for gi, g in enumerate(mine)])
+        open_cover[:, 3] += band
+        out.append((TOOL_LINK, bodies, open_cover, MODE_OPEN))
         best: Array | None = None
         for n_sub in _SUB_RANGES:
             # consecutive sub-ranges of the closing (sharing their end samples), each covered on its own
@@ -523,7 +589,7 @@ def _finger_blocks(
             ):
                 best = candidate
         assert best is not None
-        out.append((TOOL_LINK, bodies, best))
+        out.append((TOOL_LINK, bodies, best, MODE_HELD))
     data.qpos[adr] = samples[0]
     mujoco.mj_kinematics(model, data)
     return out

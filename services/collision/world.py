@@ -4,7 +4,9 @@ A :class:`World` holds, for ``R`` robots (padded to the largest sphere/group cou
 
 - the sphere models (:mod:`services.collision.spheres`) in link frames, grouped, with local bounding
   spheres and capsules per group (a capsule geom's group carries the exact capsule), bounding spheres
-  per link, and the self-collision group pairs that mirror MuJoCo's filter;
+  per link, the self-collision group pairs that mirror MuJoCo's filter, and each group's mode (the
+  2F-85 fingers have an open cover for a robot that holds nothing and a closing-range one for a robot
+  that holds a box);
 - each robot's mount pose, its EE frame in the flange frame, and a configuration-free reach sphere
   (centre on the shoulder-pan axis, radius bounding every sphere) for the arm-level broad phase;
 - static oriented boxes: the floor (a 1 m thick slab under z = 0), the obstacles, and for every
@@ -80,6 +82,7 @@ class World(NamedTuple):
     grp_chain: BoolArray  # (R, G) equal spheres on a line, the first and the last at its ends
     grp_cap: Array  # (R, G) radius of a capsule on grp_seg holding the group's geom (margin in), 0: none
     grp_exact: BoolArray  # (R, G) that capsule is the geom itself
+    grp_mode: IntArray  # (R, G) when the group counts: spheres.MODE_ALWAYS / MODE_OPEN / MODE_HELD
     n_grp: IntArray  # (R,)
     link_grp: IntArray  # (R, 9) group ranges of the links
     link_bound: Array  # (R, 8, 4) local bounding sphere of each link (radius < 0: no spheres)
@@ -215,6 +218,7 @@ def build_world(
     grp_chain = np.zeros((R, G), dtype=np.bool_)
     grp_cap = np.zeros((R, G))
     grp_exact = np.zeros((R, G), dtype=np.bool_)
+    grp_mode = np.zeros((R, G), dtype=np.int64)
     n_grp = np.zeros(R, dtype=np.int64)
     link_grp = np.zeros((R, N_LINKS + 1), dtype=np.int64)
     link_bound = np.zeros((R, N_LINKS, 4))
@@ -235,6 +239,7 @@ def build_world(
         grp_start[r, : g + 1] = m.group_start
         grp_start[r, g + 1 :] = n
         grp_link[r, :g] = m.group_link
+        grp_mode[r, :g] = m.group_mode
         for k in range(g):
             grp_bound[r, k] = _bound(m.spheres[m.group_start[k] : m.group_start[k + 1]])
             grp_seg[r, k], grp_rho[r, k] = _capsule(m.spheres[m.group_start[k] : m.group_start[k + 1]])
@@ -342,6 +347,7 @@ def build_world(
         grp_chain=grp_chain,
         grp_cap=grp_cap,
         grp_exact=grp_exact,
+        grp_mode=grp_mode,
         n_grp=n_grp,
         link_grp=link_grp,
         link_bound=link_bound,

@@ -79,3 +79,39 @@ def test_enclosing_ball_contains_all() -> None:
     ball = cover.enclosing_ball(pts)
     assert cover.contains_points(ball[None], pts).all()
     assert ball[3] < 1.2 * np.linalg.norm(pts, axis=1).max()
+
+
+def test_tight_pieces_cover_and_support_excess() -> None:
+    rng = np.random.default_rng(4)
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    box, edges = cover.box_piece(np.array([0.04, 0.03, 0.008]))
+    verts = box @ R.T
+    piece = (verts, edges)
+    tight = cover.pieces_spheres([piece], 0.003, tight=True)
+    loose = cover.pieces_spheres([piece], 0.003)
+    assert cover.contains_points(tight, np.concatenate([verts, _hull_points(rng, verts, 5000)])).all()
+    assert cover.support_excess(tight, verts) <= cover.support_excess(loose, verts) + 1e-12
+    assert cover.support_excess(tight, verts) >= 0.0  # a cover reaches at least as far as the hull
+    one = np.array([[0.0, 0.0, 0.0, 1.0]])  # a unit ball about points on its surface: no excess
+    assert cover.support_excess(one, cover.directions(500)) == pytest.approx(0.0, abs=1e-2)
+
+
+def test_directions_are_unit_and_spread() -> None:
+    d = cover.directions(1000)
+    assert np.allclose(np.linalg.norm(d, axis=1), 1.0)
+    assert np.abs(d.mean(axis=0)).max() < 0.01
+
+
+def test_containing_cylinder_holds_every_point() -> None:
+    rng = np.random.default_rng(5)
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    # points of a cylinder (radius 0.03, half height 0.01) turned by R and moved
+    a = rng.uniform(0, 2 * np.pi, 3000)
+    rho = 0.03 * np.sqrt(rng.uniform(0, 1, 3000))
+    pts = np.column_stack([rho * np.cos(a), rho * np.sin(a), rng.uniform(-0.01, 0.01, 3000)]) @ R.T + [0.1, 0, 0.2]
+    ends, radius = cover.containing_cylinder(pts)
+    axis = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
+    t = (pts - ends[0]) @ axis
+    radial = np.linalg.norm(pts - ends[0] - np.outer(t, axis), axis=1)
+    assert np.all(radial <= radius) and np.all(t >= -1e-9) and np.all(t <= np.linalg.norm(ends[1] - ends[0]) + 1e-9)
+    assert radius < 0.031 and np.linalg.norm(ends[1] - ends[0]) < 0.021  # about the cylinder's own axis

@@ -115,3 +115,26 @@ def test_support_boxes_are_ignored_only_by_the_base_links() -> None:
     floor, ped = info.boxes.index("floor"), info.boxes.index("obstacle/ped")
     assert world.box_min_link[0, floor] == 2 and world.box_min_link[0, ped] == 0  # a on the floor
     assert world.box_min_link[1, ped] == 2 and world.box_min_link[1, floor] == 0  # b mounted on the pedestal
+
+
+def test_finger_cover_follows_the_grasp_state() -> None:
+    """A 1 cm cube at the pinch point is between the open fingers (free, also in MuJoCo); the fingers of a
+    robot that holds a box may be closed on it, so then it collides."""
+    from schemas import Obstacle
+    from services.collision.validation import MujocoChecker
+    from services.scenes.builder import build
+
+    base = arm_and_box("gripper")
+    at = (0.3, -0.35, 0.5)
+    scene = base.model_copy(
+        update={"obstacles": [*base.obstacles, Obstacle(name="probe", size=(0.01, 0.01, 0.01), pose=Pose(pos=at))]}
+    )
+    model = build(scene, visual=False)
+    world, _ = build_world(scene, model)
+    q = down_at(scene, "r0", at)
+    assert not kn.robot_vs_static(world, 0, q)
+    assert MujocoChecker(scene, model).deepest(q[None]) >= 0.0
+    set_held(world, 0, homogeneous(np.eye(3), (0.0, 0.0, 0.2)), np.full(3, 0.0005))  # a grain 20 cm beyond
+    assert kn.robot_vs_static(world, 0, q)
+    set_held(world, 0, None)
+    assert not kn.robot_vs_static(world, 0, q)

@@ -69,11 +69,34 @@ def test_spheres_contain_every_collision_geom(end_effector: EndEffector) -> None
             T_link = _pose(data.xpos[link_body[link]], data.xmat[link_body[link]])
             T = np.linalg.inv(T_link) @ _pose(data.geom_xpos[g], data.geom_xmat[g])
             pts = _solid_points(model, g, rng, 3000) @ T[:3, :3].T + T[:3, 3]
-            mine = [k for k, bs in enumerate(m.group_bodies) if b in bs]
+            # the open pose (trial 0) in the covers of a robot holding nothing, the closing in those of one holding
+            off = sp.MODE_HELD if trial == 0 else sp.MODE_OPEN
+            mine = [k for k, bs in enumerate(m.group_bodies) if b in bs and m.group_mode[k] != off]
             assert mine, f"geom {g} of body {b} has no group"
             spheres = np.concatenate([m.spheres[m.group_start[k] : m.group_start[k + 1]] for k in mine])
             inside = sp.cover.contains_points(spheres, pts)
             assert inside.all(), f"geom {g} ({model.body(b).name}): {np.sum(~inside)} points outside"
+
+
+def test_open_cover_is_at_the_start_pose_of_the_fingers() -> None:
+    """The open finger cover is built at the model's reference pose: the one every scene starts in."""
+    from services.scenes.builder import initial_data
+
+    scene = arm_and_box("gripper")
+    model = build(scene, visual=False)
+    _, link_of = sp.robot_bodies(model, "r0")
+    fingers = sp._finger_joints(model, "r0", link_of)
+    assert fingers
+    adr = [int(model.jnt_qposadr[j]) for j in fingers]
+    samples = sp._finger_samples(model, "r0", fingers)
+    assert np.array_equal(samples[0], model.qpos0[adr])
+    assert np.array_equal(initial_data(model, scene).qpos[adr], model.qpos0[adr])
+    m = sp.robot_sphere_model(model, "r0")
+    modes = set(m.group_mode.tolist())
+    assert modes == {sp.MODE_ALWAYS, sp.MODE_OPEN, sp.MODE_HELD}
+    assert m.active(False).sum() == m.active(True).sum() < len(m.group_mode)
+    vacuum = sp.robot_sphere_model(build(arm_and_box("vacuum"), visual=False), "r0")
+    assert np.all(vacuum.group_mode == sp.MODE_ALWAYS)
 
 
 def test_sphere_counts_and_margin() -> None:
