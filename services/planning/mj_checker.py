@@ -125,14 +125,16 @@ class MjChecker:
             d.qpos[adr + 3 : adr + 7] = quat
         mujoco.mj_kinematics(m, d)
         mujoco.mj_collision(m, d)
-        for c in d.contact[: d.ncon]:
-            if c.dist >= CLEARANCE:
-                continue
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if self.geom_wall[g1] or self.geom_wall[g2]:
-                continue
-            if not self._involves(r, held, g1, g2):
-                continue
+        n = d.ncon
+        if n == 0:
+            return True
+        geoms = d.contact.geom[:n]
+        a, b = geoms[:, 0], geoms[:, 1]
+        mine = (self.geom_robot[a] == r) | (self.geom_robot[b] == r)
+        if held >= 0:
+            mine |= (self.geom_object[a] == held) | (self.geom_object[b] == held)
+        close = (d.contact.dist[:n] < CLEARANCE) & mine & ~self.geom_wall[a] & ~self.geom_wall[b]
+        for g1, g2 in zip(a[close].tolist(), b[close].tolist(), strict=True):
             if alone and self._other_robot_side(r, held_all, g1, g2):
                 continue
             if static_only and self._moving_robot_side(r, held_all, step, g1, g2):
@@ -157,11 +159,6 @@ class MjChecker:
         moving = {i for i, tr in enumerate(self.state.tracks) if i != r and tr.end > step}
         carried = {int(held_all[i]) for i in moving if held_all[i] >= 0}
         return any(int(self.geom_robot[g]) in moving or int(self.geom_object[g]) in carried for g in (g1, g2))
-
-    def _involves(self, r: int, held: int, g1: int, g2: int) -> bool:
-        mine = (self.geom_robot[g1] == r) or (self.geom_robot[g2] == r)
-        carried = held >= 0 and (self.geom_object[g1] == held or self.geom_object[g2] == held)
-        return bool(mine or carried)
 
     def _excused(self, r: int, held: int, ignore: int, allow_support: bool, a: int, b: int) -> bool:
         k = int(self.geom_object[b])

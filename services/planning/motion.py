@@ -83,9 +83,24 @@ class MotionQuery:
 
     def path_free(self, path: Array, t0: int) -> bool:
         """A grid path starting at step ``t0``, every step and in between."""
-        if not self.free(path[0], t0):
-            return False
-        return all(self.free_motion(path[i], path[i + 1], t0 + i) for i in range(path.shape[0] - 1))
+        return self.blocked_step(path, t0) is None
+
+    def blocked_step(self, path: Array, t0: int, first: int | None = None) -> int | None:
+        """The first blocked step of a grid path starting at step ``t0`` (``-1``: its first state, ``i``: the
+        move from ``path[i]`` to ``path[i + 1]``), ``None`` when all is free. Step ``first`` is checked before
+        the others: where the path was blocked a moment earlier, it most likely still is."""
+        steps = range(-1, path.shape[0] - 1)
+        if first is not None and first in steps and not self._step_free(path, t0, first):
+            return first
+        for i in steps:
+            if i != first and not self._step_free(path, t0, i):
+                return i
+        return None
+
+    def _step_free(self, path: Array, t0: int, i: int) -> bool:
+        if i < 0:
+            return self.free(path[0], t0)
+        return self.free_motion(path[i], path[i + 1], t0 + i)
 
 
 def densify(waypoints: Array, vmax: Array) -> Array:

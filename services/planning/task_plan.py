@@ -38,15 +38,13 @@ from services.planning.tracks import PlanState, Track
 from services.planning.validation import ValidationReport, validate
 from services.planning.world_state import ObjectTimeline, ee_poses7, initial_holdings
 from services.scenes.feasibility import grasp_poses
-from services.scenes.grasping import Candidate, grasp_candidates
+from services.scenes.grasping import Candidate, grasp_candidates, grasp_in_ee, place_frames
 
 Array = NDArray[np.float64]
 MotionPlanner = Callable[[MotionQuery], "Array | None"]
 
 APPROACH = 0.10
 """Distance (m) a robot backs off along its tool axis after handing an object over."""
-PLACE_CLEARANCE = 0.003
-"""A box is set down this far (m) above its goal and released; it settles onto its support."""
 MAX_WAIT = 150
 """Longest wait (steps) before a straight move whose way is blocked."""
 MAX_CANDIDATES = 2
@@ -262,7 +260,9 @@ class TaskPlanner:
         if not grasps:
             raise TaskPlanningError(f"task {index}: robot {rid!r} has no collision-free grasp of {oid!r}")
         if placeable:
-            grasps = [c for c in grasps if self._place_candidates(r, k, self._grasp_rel(c, k))]
+            grasps = [
+                c for c in grasps if self._lift_clear(r, k, c) and self._place_candidates(r, k, self._grasp_rel(c, k))
+            ]
             if not grasps:
                 raise TaskPlanningError(
                     f"task {index}: robot {rid!r} has no grasp of {oid!r} with which it can also place it"
@@ -498,7 +498,13 @@ class TaskPlanner:
 
     def _grasp_rel(self, cand: Candidate, k: int) -> Array:
         """The pose of object k in the EE frame when grasped at its start with ``cand``."""
-        return rigid_inverse(cand.T_ee) @ pose_matrix(self.scene.objects[k].start)
+        return grasp_in_ee(cand, self.scene.objects[k].start)
+
+    def _lift_clear(self, r: int, k: int, cand: Candidate) -> bool:
+        """Whether robot r holding object k (grasped with ``cand``) is free at the approach pose on the planner's
+        checker, robots aside: the carry's motion query starts there."""
+        self._reset(self.initial)
+        return self.checker.free(r, cand.q_above, 0.0, k, NOT_HELD, False, self._grasp_rel(cand, k), alone=True)
 
     def _motion(self, query: MotionQuery) -> Array | None:
         if self.deadline is not None and time.perf_counter() > self.deadline:
@@ -536,6 +542,7 @@ class TaskPlanner:
         """
         path = densify(np.array(waypoints), self.vmax[r])
         query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore, allow_support, exact=True)
+        blocked: int | None = None
         for wait in range(MAX_WAIT + 1):
             t = track.end + wait
             if touch is not None:
@@ -543,7 +550,8 @@ class TaskPlanner:
                 query.checker = _TouchWindow(self.exact, *window)
             if wait and not query.free_motion(path[0], path[0], t - 1):
                 return None
-            if query.path_free(path, t):
+            blocked = query.blocked_step(path, t, blocked)
+            if blocked is None:
                 return np.concatenate([np.repeat(path[:1], wait, axis=0), path]) if wait else path
         return None
 
@@ -594,12 +602,8 @@ class TaskPlanner:
         return out
 
     def _goal_frames(self, k: int) -> list[Array]:
-        """The goal pose raised by the place clearance, and the same turned half a turn about its vertical."""
-        T = pose_matrix(self.scene.objects[k].goal)
-        T[2, 3] += PLACE_CLEARANCE
-        turned = T.copy()
-        turned[:3, :3] = T[:3, :3] @ rot_z(np.pi)
-        return [T, turned]
+        """Where object k is released (:func:`services.scenes.grasping.place_frames`)."""
+        return place_frames(self.scene.objects[k].goal)
 
     def _ik_pairs(self, r: int, T_ee: Array, held: int, ignore: int, rel: Array | None) -> list[Candidate]:
         """Collision-free IK solutions at ``T_ee``, each with its collision-free approach configuration
@@ -609,8 +613,8 @@ class TaskPlanner:
         def free_at(q: Array) -> bool:
             return self.exact.free(r, q, 0.0, held, ignore, held != NOT_HELD, rel, alone=True)
 
-        def free_above(q: Array) -> bool:
-            return all(c.free(r, q, 0.0, held, NOT_HELD, False, rel, alone=True) for c in self._checkers())
+        def free_above(q: Array) -> bool:  # the planner's checker first: it is the faster one
+            return all(c.free(r, q, 0.0, held, NOT_HELD, False, rel, alone=True) for c in self._checkers()[::-1])
 
         return grasp_candidates(self.scene.robots[r], T_ee, free_at, free_above)
 

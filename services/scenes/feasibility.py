@@ -25,7 +25,7 @@ Reasons name the object, the pose with its coordinates and the robots tried.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -35,9 +35,10 @@ from pydantic import BaseModel, ConfigDict
 
 from retamp.errors import UnknownNameError
 from schemas import ObjectConfig, Pose, RobotConfig, SceneConfig
-from services.kinematics import TOOL_OFFSET, ee_world, pose_error, pose_matrix, quat_to_matrix
+from services.kinematics import TOOL_OFFSET, ee_world, matrix_to_pose, pose_error, pose_matrix, quat_to_matrix
 from services.scenes.builder import FINGER_AXIS, arm_joints, build, initial_data, object_joint
-from services.scenes.grasping import grasp_candidates
+from services.scenes.grasping import grasp_candidates, grasp_in_ee, place_candidates
+from services.scenes.sphere_check import SphereCheck
 
 PENETRATION_TOL = 1e-3
 """Deepest allowed penetration (m) of a box into a box, an obstacle or the floor."""
@@ -170,6 +171,18 @@ def reachable_robots(
     obj = scene.object(object_id)
     found = set(_World(scene, model).reach(obj, which, first_only=False).robots)
     return [r.id for r in scene.robots if r.id in found]
+
+
+def pick_and_place_robots(scene: SceneConfig, model: mujoco.MjModel | None = None) -> dict[str, list[str]]:
+    """Per object id, the robots that can take it at its start and set it down at its goal by themselves,
+    by the planner's criterion: a grasp candidate whose approach is free on the exact geometry and on the
+    planner's sphere model (:class:`~services.scenes.sphere_check.SphereCheck`), also with the box held
+    there (where the carry starts), and with that very grasp a place candidate at the goal whose
+    configuration is free holding the box (which may touch its support) and whose approach is free on
+    both models. Each robot alone, the boxes at their starts; clearance :data:`REACH_CLEARANCE`."""
+    world = _World(scene, model)
+    spheres = SphereCheck(scene, world.model)
+    return {obj.id: world.pick_and_place(obj, spheres) for obj in scene.objects}
 
 
 def _pose(obj: ObjectConfig, which: Which) -> Pose:
@@ -460,6 +473,88 @@ class _World:
         finally:
             self.data.qpos[adr] = self.qpos_start[adr]
         return hits if solved else None
+
+    def pick_and_place(self, obj: ObjectConfig, spheres: SphereCheck) -> list[str]:
+        """Ids of the robots that pass :func:`pick_and_place_robots`'s criterion for ``obj``."""
+        out = []
+        margins = self.model.geom_margin.copy()
+        self.model.geom_margin[:] = REACH_CLEARANCE
+        self._set("start", "start")
+        try:
+            for me, robot in enumerate(self.scene.robots):
+                far = max(_shoulder_distance(robot, np.asarray(p.pos)) for p in (obj.start, obj.goal))
+                if obj.held_by is None and far <= MAX_REACH and self._picks_and_places(me, obj, spheres):
+                    out.append(robot.id)
+        finally:
+            self.model.geom_margin[:] = margins
+            self._set("start", "start")
+        return out
+
+    def _picks_and_places(self, me: int, obj: ObjectConfig, spheres: SphereCheck) -> bool:
+        robot = self.scene.robots[me]
+        adr = self.arm_qpos[robot.id]
+        k = self.scene.objects.index(obj)
+        box = f"object {obj.id!r}"
+
+        def free(q: np.ndarray, excused: str | None) -> bool:
+            self.data.qpos[adr] = q
+            return not self._robot_hits(me, excused, alone=True)
+
+        def above(q: np.ndarray) -> bool:
+            return spheres.free(me, q, k) and free(q, None)
+
+        for T in grasp_poses(obj.size, obj.start, robot.end_effector):
+            for cand in grasp_candidates(robot, T, lambda q: free(q, box), above):
+                rel = grasp_in_ee(cand, obj.start)
+                if not spheres.free(me, cand.q_above, k, rel):
+                    continue
+                places = place_candidates(robot, obj.goal, rel, *self._holding_tests(me, obj, rel, spheres))
+                self._put(obj, obj.start)
+                if places:
+                    return True
+        return False
+
+    def _holding_tests(
+        self, me: int, obj: ObjectConfig, rel: np.ndarray, spheres: SphereCheck
+    ) -> tuple[Callable[[np.ndarray], bool], Callable[[np.ndarray], bool]]:
+        """The tests of a place configuration and of its approach for robot ``me`` holding ``obj`` at ``rel``."""
+        k = self.scene.objects.index(obj)
+
+        def at(q: np.ndarray) -> bool:
+            return self._holding_free(me, obj, q, rel, at_place=True)
+
+        def above(q: np.ndarray) -> bool:
+            return spheres.free(me, q, k, rel) and self._holding_free(me, obj, q, rel, at_place=False)
+
+        return at, above
+
+    def _holding_free(self, me: int, obj: ObjectConfig, q: np.ndarray, rel: np.ndarray, at_place: bool) -> bool:
+        """Whether robot ``me`` at ``q`` holding ``obj`` at ``rel`` keeps :data:`REACH_CLEARANCE` from all it
+        must not touch, other robots aside: its tool may touch the box, and ``at_place`` the box its support."""
+        robot = self.scene.robots[me]
+        self.data.qpos[self.arm_qpos[robot.id]] = q
+        pos, quat = matrix_to_pose(ee_world(robot, q) @ rel)
+        self._put(obj, Pose(pos=tuple(float(v) for v in pos), quat=tuple(float(v) for v in quat)))  # type: ignore[arg-type]
+        g1, g2, dist = self._collide()
+        box = f"object {obj.id!r}"
+        for a, b, d in zip(g1, g2, dist, strict=True):
+            if d >= REACH_CLEARANCE:
+                continue
+            la, lb = self.label[a], self.label[b]
+            if la.startswith("workspace wall") or lb.startswith("workspace wall"):
+                continue
+            if box not in (la, lb) and me not in (self.robot_of[a], self.robot_of[b]):
+                continue
+            if any(self.robot_of[g] >= 0 and self.robot_of[g] != me for g in (a, b)):
+                continue
+            if box in (la, lb) and la != lb:
+                other = b if la == box else a
+                if self.robot_of[other] == me and self.tool[other]:
+                    continue
+                if at_place and (self.label[other] == "the floor" or self.label[other].startswith("obstacle ")):
+                    continue
+            return False
+        return True
 
     def _robot_hits(self, me: int, box: str | None, alone: bool = False) -> set[str]:
         """What robot ``me`` comes closer than :data:`REACH_CLEARANCE` to in the current configuration, tool

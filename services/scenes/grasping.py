@@ -14,8 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from schemas import RobotConfig
-from services.kinematics import ik_ee_world
+from schemas import Pose, RobotConfig
+from services.kinematics import ik_ee_world, pose_matrix, rigid_inverse
+from services.kinematics.transforms import rot_z
 from services.kinematics.ur5e import nearest
 
 Array = NDArray[np.float64]
@@ -29,6 +30,8 @@ SLIDE_LIFT = 0.015
 """The sliding approach: this far (m) towards the robot, this far (m) up."""
 MAX_APPROACH_JOINT_MOVE = 0.8
 """An approach configuration more than this (rad, any joint) from its grasp one is on another IK branch."""
+PLACE_CLEARANCE = 0.003
+"""A box is set down this far (m) above its goal and released; it settles onto its support."""
 
 
 @dataclass(frozen=True)
@@ -70,4 +73,30 @@ def grasp_candidates(robot: RobotConfig, T_ee: Array, free_at: StateTest, free_a
             if free_above(q_above):
                 out.append(Candidate(q_above=q_above, q_at=q_at, T_ee=T_ee))
                 break
+    return out
+
+
+def grasp_in_ee(cand: Candidate, start: Pose) -> Array:
+    """The pose of a box in the EE frame when it is grasped at its ``start`` with ``cand``."""
+    return rigid_inverse(cand.T_ee) @ pose_matrix(start)
+
+
+def place_frames(goal: Pose) -> list[Array]:
+    """Where a box is released: its goal raised by :data:`PLACE_CLEARANCE`, and the same turned half a turn
+    about its vertical axis (a box so turned occupies the same space)."""
+    T = pose_matrix(goal)
+    T[2, 3] += PLACE_CLEARANCE
+    turned = T.copy()
+    turned[:3, :3] = T[:3, :3] @ rot_z(np.pi)
+    return [T, turned]
+
+
+def place_candidates(
+    robot: RobotConfig, goal: Pose, rel: Array, free_at: StateTest, free_above: StateTest
+) -> list[Candidate]:
+    """Configurations that set a box held at ``rel`` (its pose in the EE frame) down at ``goal``
+    (:func:`place_frames`), each with its approach, as :func:`grasp_candidates` finds them."""
+    out: list[Candidate] = []
+    for T_obj in place_frames(goal):
+        out.extend(grasp_candidates(robot, T_obj @ rigid_inverse(rel), free_at, free_above))
     return out

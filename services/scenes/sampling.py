@@ -15,7 +15,7 @@ from retamp.errors import InvalidInputError, SamplingError
 from retamp.settings import get_settings
 from schemas import SceneConfig
 from services.scenes.families.base import FamilyConfig, PlacementError, Range, SceneFamily
-from services.scenes.feasibility import check, reachable_robots
+from services.scenes.feasibility import check, pick_and_place_robots
 from services.scenes.registry import get_family
 
 __all__ = ["configure", "sample"]
@@ -75,7 +75,8 @@ def sample(family: str, seed: int, *, tries: int | None = None, **overrides: Any
             lonely = _needs_handover(scene)
             if not lonely:
                 return scene.model_copy(update={"seed": int(seed)})
-            last = [f"object {oid!r}: no single robot reaches both its start and its goal" for oid in lonely]
+            why = "no single robot can take it at its start and set it down at its goal"
+            last = [f"object {oid!r}: {why}" for oid in lonely]
             continue
         last = report.reasons
     raise SamplingError(
@@ -84,17 +85,11 @@ def sample(family: str, seed: int, *, tries: int | None = None, **overrides: Any
 
 
 def _needs_handover(scene: SceneConfig) -> list[str]:
-    """Objects that no single robot can both pick at the start and place at the goal.
+    """Objects that no single robot can both pick at the start and place at the goal, by the planner's own
+    criterion (:func:`services.scenes.feasibility.pick_and_place_robots`: the grasp must allow the place,
+    and the approach poses must be free on the planner's sphere model too).
 
     Sampled scenes avoid them: a handover in the air needs the second robot to set the box down holding
     it by a side face, which rarely fits near a floor or table, so such samples are mostly unsolvable.
     """
-    from services.scenes.builder import build
-
-    model = build(scene, visual=False)
-    out = []
-    for obj in scene.objects:
-        pickers = set(reachable_robots(scene, obj.id, "start", model))
-        if not pickers & set(reachable_robots(scene, obj.id, "goal", model)):
-            out.append(obj.id)
-    return out
+    return [oid for oid, robots in pick_and_place_robots(scene).items() if not robots]

@@ -12,7 +12,7 @@ import pytest
 from schemas import Bounds, ObjectConfig, Obstacle, Pose, RobotConfig, SceneConfig
 from services.kinematics import ee_world, matrix_pose, object_in_ee, pose_matrix
 from services.scenes.builder import build, initial_data
-from services.scenes.feasibility import MAX_GRASP_WIDTH, check, grasp_poses, reachable_robots
+from services.scenes.feasibility import MAX_GRASP_WIDTH, check, grasp_poses, pick_and_place_robots, reachable_robots
 from services.scenes.sampling import sample
 from tests.conftest import one_arm_scene
 
@@ -272,3 +272,26 @@ def test_check_accepts_a_prebuilt_model(tiny_scene: SceneConfig) -> None:
     model = build(tiny_scene, visual=False)
     assert check(tiny_scene, model).ok
     assert pose_matrix(tiny_scene.objects[0].start).shape == (4, 4)
+
+
+def test_pick_and_place_robots_are_those_that_take_the_box_and_also_set_it_down() -> None:
+    scene = one_arm_scene(
+        robots=[
+            RobotConfig(id="r0", base=Pose(pos=(0.0, 0.0, 0.0))),
+            RobotConfig(id="r1", base=Pose(pos=(1.0, 0.0, 0.0), quat=(0.0, 0.0, 0.0, 1.0))),
+        ],
+        objects=[
+            box("near", (0.5, 0.0, 0.03), goal=Pose(pos=(-0.5, 0.0, 0.03))),
+            box("both", (0.5, 0.3, 0.03), goal=Pose(pos=(0.5, -0.3, 0.03))),
+        ],
+        workspace={"lo": (-1.0, -1.0, 0.0), "hi": (2.0, 1.0, 1.5)},
+    )
+    assert set(reachable_robots(scene, "near", "start")) == {"r0", "r1"}
+    found = pick_and_place_robots(scene)
+    assert found["near"] == ["r0"]  # r1 takes it but cannot reach its goal
+    assert found["both"] == ["r0", "r1"]
+
+
+def test_sampled_shelf_boxes_each_have_a_robot_that_picks_and_places_them() -> None:
+    scene = sample("shelf", 1003, robots=2, objects=3)
+    assert all(pick_and_place_robots(scene).values())
