@@ -4,10 +4,11 @@ Each sphere lives in one of the eight frames of :data:`services.kinematics.ur5e.
 0 ``base`` … 6 ``wrist_3_link``; tool geoms are rigid with ``wrist_3_link`` and are put in link 6).
 The covering rules are in :mod:`services.collision.cover`; every radius then grows by ``margin``.
 
-Groups: each rigid geom is one group; each moving subtree of the tool is one group (the 2F-85
-driver+coupler and spring link+follower+pad on each side), twice (see below). A rigid tool mesh (the
-2F-85 base and mount) also carries the capsule of a cylinder that contains it, a second test that a
-contact must pass (tight around the side, where the spheres bulge).
+Groups: each rigid geom is one group; the moving parts of the tool are covered twice (see below): geom
+by geom open, and per moving subtree (the 2F-85 driver+coupler and spring link+follower+pad on each
+side) over the closing. A rigid tool part (the 2F-85 base and mount, an open finger part) also carries
+the capsule of a cylinder that contains it, a second test that a contact must pass (tight around the
+side, where the spheres bulge).
 
 The 2F-85 fingers move, and each moving subtree has two covers chosen by the grasp state
 (``group_mode``): while its robot holds nothing the fingers are open (the model's reference pose, that
@@ -57,13 +58,15 @@ at least 2 mm apart in MuJoCo's geometry, twice the 1 mm penetration the traject
 DEFAULT_EXCESS = 0.001
 """How far (m) a covering sphere may stick out beyond a capsule or cylinder it covers (before margin)."""
 DEFAULT_TOOL_EXCESS = 0.005
-"""The same for boxes and meshes (the 2F-85): a looser fit keeps their covers to a few spheres."""
+"""The same for the 2F-85's covers over the fingers' closing range: a looser fit keeps them to a few spheres."""
+RIGID_TOOL_EXCESS = 0.002
+"""The excess of the covers of rigid tool parts (the 2F-85 base and mount) and of the open fingers."""
 TOOL_LINK = 6
 N_LINKS = 8
 _KEEP_STEP = 0.003
 _SUB_RANGES = (1, 2, 4)
 _MAX_FINGER_SPHERES = 48
-_MAX_TOOL_SPHERES = 32
+_MAX_TOOL_SPHERES = 48
 _CLOSE_STEPS = 1000
 _HOLD_STEPS = 300
 MODE_ALWAYS, MODE_OPEN, MODE_HELD = 0, 1, 2
@@ -343,7 +346,7 @@ def robot_sphere_model(
     return out
 
 
-COVER_VERSION = 8
+COVER_VERSION = 10
 """Bump when the covering changes: it keys the disk cache."""
 _CACHE_DIR = Path(__file__).resolve().parent / "__pycache__"
 _memory: dict[str, SphereModel] = {}
@@ -437,7 +440,6 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
     ]
     # (link, bodies, spheres in link frame, (capsule radius or 0, its axis in link frame, exact), mode)
     blocks: list[tuple[int, tuple[int, ...], Array, tuple[float, Array, bool], int]] = []
-    none = (0.0, np.zeros((2, 3)), False)
     for g in geoms:
         b = int(model.geom_bodyid[g])
         if b in root_of:
@@ -449,12 +451,12 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
             sph = cover.transform_spheres(_geom_spheres(model, g, tol), T)
             blocks.append((link, (b,), sph, _capsule(model, g, T), MODE_ALWAYS))
         else:
-            sph, cyl = _tool_cover(_moved(_geom_piece(model, g), T), tool_excess)
+            sph, cyl = _tool_cover(_moved(_geom_piece(model, g), T), RIGID_TOOL_EXCESS)
             blocks.append((link, (b,), sph, cyl, MODE_ALWAYS))
 
     if root_of:
         fingers_blocks = _finger_blocks(model, data, rid, fingers, root_of, geoms, tool_body, tool_excess)
-        blocks.extend((link, bodies, sph, none, mode) for link, bodies, sph, mode in fingers_blocks)
+        blocks.extend(fingers_blocks)
 
     blocks.sort(key=lambda blk: blk[0])
     spheres = np.concatenate([blk[2] for blk in blocks])
@@ -479,15 +481,6 @@ def _build(model: mujoco.MjModel, rid: str, margin: float, excess: float, tool_e
         exact,
         modes,
     )
-
-
-def _rigid_spheres(model: mujoco.MjModel, g: int, T: Array, excess: float) -> Array:
-    """Spheres covering geom ``g`` at pose ``T`` (a mesh: its tightest cover by support excess)."""
-    if int(model.geom_type[g]) == mujoco.mjtGeom.mjGEOM_MESH:
-        return cover.pieces_spheres(
-            [_moved(_geom_piece(model, g), T)], excess, max_spheres=_MAX_TOOL_SPHERES, tight=True
-        )
-    return cover.transform_spheres(_geom_spheres(model, g, excess), T)
 
 
 def _tool_cover(piece: cover.Piece, excess: float) -> tuple[Array, tuple[float, Array, bool]]:
@@ -534,8 +527,8 @@ def _finger_blocks(
     geoms: list[int],
     tool_body: int,
     excess: float,
-) -> list[tuple[int, tuple[int, ...], Array, int]]:
-    """Two groups per moving subtree: its open cover and its cover over a free closing (module doc).
+) -> list[tuple[int, tuple[int, ...], Array, tuple[float, Array, bool], int]]:
+    """Groups of the moving subtrees: one per geom open, one per subtree over a free closing (module doc).
 
     Of the recorded steps, a sample is kept whenever some vertex has moved ``_KEEP_STEP`` since the
     last kept one; the closing cover is grown by half the longest path a vertex runs between two kept
@@ -544,7 +537,7 @@ def _finger_blocks(
     samples = _finger_samples(model, rid, fingers)
     adr = np.array([model.jnt_qposadr[j] for j in fingers])
     local = {g: _geom_piece(model, g) for g in geoms if int(model.geom_bodyid[g]) in root_of}
-    out: list[tuple[int, tuple[int, ...], Array, int]] = []
+    out: list[tuple[int, tuple[int, ...], Array, tuple[float, Array, bool], int]] = []
     for root in sorted(set(root_of.values())):
         mine = [g for g in local if root_of[int(model.geom_bodyid[g])] == root]
         if not mine:
@@ -571,9 +564,10 @@ def _finger_blocks(
         moved = np.linalg.norm(track - track[0], axis=2).max(axis=1)
         beyond = moved > OPEN_BAND
         band = float(moved[: int(np.argmax(beyond)) if beyond.any() else len(moved)].max())
-        open_cover = np.concatenate([_rigid_spheres(model, g, poses[0][gi], excess) for gi, g in enumerate(mine)])
-        open_cover[:, 3] += band
-        out.append((TOOL_LINK, bodies, open_cover, MODE_OPEN))
+        for gi, g in enumerate(mine):  # open: each geom its own group, with its containing capsule
+            sph, (radius, ends, _) = _tool_cover(_moved(local[g], poses[0][gi]), RIGID_TOOL_EXCESS)
+            sph[:, 3] += band
+            out.append((TOOL_LINK, (int(model.geom_bodyid[g]),), sph, (radius + band, ends, False), MODE_OPEN))
         best: Array | None = None
         for n_sub in _SUB_RANGES:
             # consecutive sub-ranges of the closing (sharing their end samples), each covered on its own
@@ -589,7 +583,7 @@ def _finger_blocks(
             ):
                 best = candidate
         assert best is not None
-        out.append((TOOL_LINK, bodies, best, MODE_HELD))
+        out.append((TOOL_LINK, bodies, best, (0.0, np.zeros((2, 3)), False), MODE_HELD))
     data.qpos[adr] = samples[0]
     mujoco.mj_kinematics(model, data)
     return out

@@ -94,7 +94,8 @@ def test_open_cover_is_at_the_start_pose_of_the_fingers() -> None:
     m = sp.robot_sphere_model(model, "r0")
     modes = set(m.group_mode.tolist())
     assert modes == {sp.MODE_ALWAYS, sp.MODE_OPEN, sp.MODE_HELD}
-    assert m.active(False).sum() == m.active(True).sum() < len(m.group_mode)
+    open_, held = m.active(False), m.active(True)
+    assert np.array_equal(open_ & held, m.group_mode == sp.MODE_ALWAYS) and np.all(open_ | held)
     vacuum = sp.robot_sphere_model(build(arm_and_box("vacuum"), visual=False), "r0")
     assert np.all(vacuum.group_mode == sp.MODE_ALWAYS)
 
