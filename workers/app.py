@@ -18,6 +18,7 @@ from celery import Celery
 from retamp.settings import Settings, get_settings
 from services.dataset.store import DatasetStore
 from workers.broker import broker_url, is_embedded
+from workers.recent import RecentTrajectories
 
 QUEUES = ("jobs", "training")
 TASK_MODULES = ("workers.tasks.jobs", "workers.tasks.training")
@@ -32,13 +33,15 @@ MAX_RETRIES = 3
 
 
 class RetampCelery(Celery):
-    """The Celery app with the settings it was built from and one open dataset store per process."""
+    """The Celery app with the settings it was built from, one open dataset store per process and the
+    trajectories this process planned last."""
 
     def __init__(self, settings: Settings, **kwargs: Any) -> None:
         super().__init__("retamp", **kwargs)
         self.settings = settings
         self._store: DatasetStore | None = None
         self._store_pid = 0
+        self.recent = RecentTrajectories()
 
     def store(self) -> DatasetStore:
         """The dataset store of this process, opened at first use (after a fork, anew)."""

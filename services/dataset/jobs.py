@@ -131,11 +131,15 @@ def start_job(index: SqlIndex, job_id: str) -> JobRecord:
     return get_job(index, job_id)
 
 
-def complete_unit(index: SqlIndex, job_id: str, unit: str, units: int = 1) -> JobRecord:
-    """Count a finished unit of work (worth ``units`` of ``total``) once, however often it runs.
+def complete_unit(
+    index: SqlIndex, job_id: str, unit: str, units: int = 1, attempt: str | None = None
+) -> JobRecord:
+    """Count a finished unit of work (worth ``units`` of ``total``) once, however often it runs; with
+    ``attempt``, also forget the starts of that unit (see :func:`end_attempt`).
 
-    The marker insert, the increment and the move to ``done`` (when ``done`` reaches ``total``) are one
-    transaction; ``done = done + units`` is computed by the database, so concurrent workers lose nothing.
+    The marker insert, the increment, the move to ``done`` (when ``done`` reaches ``total``) and the removal
+    of the start count are one transaction; ``done = done + units`` is computed by the database, so
+    concurrent workers lose nothing.
     """
     if units < 0:
         raise StoreInputError(f"a unit counts {units}; it must count at least 0")
@@ -155,6 +159,8 @@ def complete_unit(index: SqlIndex, job_id: str, unit: str, units: int = 1) -> Jo
                 .where(table.c.job_id == job_id, table.c.state == "running", table.c.done >= table.c.total)
                 .values(state="done", updated=now)
             )
+        if attempt is not None:
+            conn.execute(delete(table).where(table.c.job_id == _attempt_id(job_id, attempt)))
     return get_job(index, job_id)
 
 

@@ -56,18 +56,43 @@ def test_starts_of_a_unit_count_up_until_it_finishes_and_are_no_jobs(store: Data
     assert store.get_job(job.job_id) == job  # counting starts is no progress of the job
 
 
-def test_a_unit_started_past_the_cap_fails_its_job_without_running(tmp_path: Path) -> None:
+def test_counting_a_unit_done_can_forget_its_starts_in_the_same_transaction(store: DatasetStore) -> None:
+    job = _job(store)
+    jobs.start_job(store.index, job.job_id)
+    assert jobs.begin_attempt(store.index, job.job_id, "u") == 1
+    jobs.complete_unit(store.index, job.job_id, "plan a", 0)  # not the message's last unit: still counted
+    assert len(jobs.list_jobs(store.index, kind=jobs.ATTEMPT_KIND)) == 1
+    assert jobs.complete_unit(store.index, job.job_id, "plan b", 1, attempt="u").state == "done"
+    assert jobs.list_jobs(store.index, kind=jobs.ATTEMPT_KIND) == []
+    assert jobs.begin_attempt(store.index, job.job_id, "u") == 1
+
+
+def test_a_message_started_past_the_cap_fails_its_job_without_running(tmp_path: Path) -> None:
     app = create_celery(Settings(data=tmp_path, max_unit_attempts=2), eager=True)
     store = app.store()
     job = _job(store)
-    for _ in range(2):  # two deliveries whose worker was killed before the unit finished
-        jobs.begin_attempt(store.index, job.job_id, f"{ROOT_UNIT}:0")
+    for _ in range(2):  # two deliveries whose worker was killed before the start (and its root 0) finished
+        jobs.begin_attempt(store.index, job.job_id, START_JOB)
     submit(app, START_JOB, job.job_id)
     failed = store.get_job(job.job_id)
     assert failed.state == "failed" and failed.error is not None, failed
-    assert failed.error.startswith("root 0: started 3 times without finishing (at most 2, RETAMP_MAX_UNIT_ATTEMPTS)")
+    assert failed.error.startswith("start: started 3 times without finishing (at most 2, RETAMP_MAX_UNIT_ATTEMPTS)")
     assert store.stats().configurations == 0
     assert store.list_plans(PlanFilter(), limit=10) == []
+    app.close_store()
+
+
+def test_a_root_message_started_past_the_cap_fails_its_job(tmp_path: Path) -> None:
+    app = create_celery(Settings(data=tmp_path, max_unit_attempts=1), eager=True)
+    store = app.store()
+    params = GenerateParams(family="random", configs=2, drops=0, plans=1, robots=1, objects=1, seed=5)
+    job = store.create_job(JOB_KIND, params.to_json(), total=planned_units(params))
+    jobs.begin_attempt(store.index, job.job_id, f"{ROOT_UNIT}:1")
+    submit(app, START_JOB, job.job_id)  # eager: root 1 runs as it is sent, and root 0 then finds the job failed
+    failed = store.get_job(job.job_id)
+    assert failed.state == "failed" and failed.error is not None, failed
+    assert failed.error.startswith("root 1: started 2 times without finishing (at most 1"), failed.error
+    assert failed.done == 0 and store.stats().configurations == 0
     app.close_store()
 
 

@@ -6,28 +6,32 @@ counts the unit in the index. A unit enqueues the units it creates before it cou
 lost in between leaves a duplicate (which writes and counts nothing) rather than a job that never ends.
 A cancelled or failed job's pending units do nothing.
 
-A task whose unit creates planning units sends all but one and runs that one itself, as that unit (its
-name, its start count, its error label): the start task its first root, a drop its first g¹. A chain of
-units so waits for the broker once per planning unit, not twice, and no task plans more than one
-configuration (the time limits hold as they are).
+A task whose unit creates planning units sends all but one and runs that one itself, under its own error
+label: the start task its first root, a drop its first g¹. A chain of units so waits for the broker once
+per planning unit, not twice, and no task plans more than one configuration (the time limits hold as they
+are). A drop hands the plan unit's trajectory over in memory when the same process planned it
+(``workers.recent``), checked against the digest in the index, instead of reading its file back.
 
-Every start of a unit is counted in the index until the unit finishes; a unit started more than
-``RETAMP_MAX_UNIT_ATTEMPTS`` times (a message whose worker is killed each time it runs, which late
-acknowledgement would otherwise deliver forever) fails its job with that reason instead of running.
+Every start of a message's unit is counted in the index until its work is done (forgotten in the
+transaction that counts its last unit); a unit started more than ``RETAMP_MAX_UNIT_ATTEMPTS`` times (a
+message whose worker is killed each time it runs, which late acknowledgement would otherwise deliver
+forever) fails its job with that reason instead of running.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import cast
 
 from celery import Task, shared_task
 from celery.exceptions import Retry, SoftTimeLimitExceeded
 
 from retamp.errors import RetampError
-from schemas.records import ConfigurationRecord
+from schemas.records import ConfigurationRecord, JobRecord
 from services.dataset import jobs
 from services.dataset.errors import NotFoundError
+from services.dataset.index import SqlIndex
 from services.dataset.store import DatasetStore
 from services.pipeline.params import GenerateParams, subtree_units
 from services.pipeline.units import drop_unit, plan_unit, root_configuration
@@ -39,15 +43,30 @@ ROOT_UNIT = "retamp.root_unit"
 PLAN_UNIT = "retamp.plan_unit"
 DROP_UNIT = "retamp.drop_unit"
 
-Body = Callable[[RetampCelery, DatasetStore, GenerateParams], None]
 
 
-def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object, name: str | None = None) -> str:
-    """Run ``body`` for a live job; retry unexpected errors (a database restarting, say) up to the cap, then
-    fail the job. Errors of retamp (bad input, missing rows) and the soft time limit fail it at once.
+@dataclass
+class Attempt:
+    """The counted start of one message's unit, forgotten (in the transaction that counts the unit done) when
+    the message's last unit finishes."""
 
-    ``args`` are the unit's arguments after the job id: with its task's ``name`` (default: the running task's)
-    they name the unit whose starts are counted."""
+    job_id: str
+    key: str | None
+
+    def complete(self, index: SqlIndex, unit: str, units: int, last: bool = True) -> None:
+        """Count ``unit`` done; with ``last``, the message's work is finished and its starts are forgotten."""
+        jobs.complete_unit(index, self.job_id, unit, units, attempt=self.key if last else None)
+        if last:
+            self.key = None
+
+
+Body = Callable[[RetampCelery, DatasetStore, GenerateParams, Attempt], None]
+
+
+def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object) -> str:
+    """Run ``body`` for a live job, its start counted under the task's name and ``args``; retry unexpected
+    errors (a database restarting, say) up to the cap, then fail the job. Errors of retamp (bad input,
+    missing rows) and the soft time limit fail it at once."""
     app = cast(RetampCelery, task.app)
     try:
         store = app.store()
@@ -59,9 +78,10 @@ def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object, name
         raise
     if job.state in jobs.FINAL_STATES:
         return job.state
-    attempt = ":".join([name or task.name, *map(str, args)])
+    attempt = Attempt(job_id, ":".join([task.name, *map(str, args)]))
+    assert attempt.key is not None
     try:
-        starts = jobs.begin_attempt(store.index, job_id, attempt)
+        starts = jobs.begin_attempt(store.index, job_id, attempt.key)
     except Exception as exc:
         _retry(task, exc)
         raise
@@ -71,9 +91,27 @@ def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object, name
                       "RETAMP_MAX_UNIT_ATTEMPTS): its worker was lost each time (killed, out of memory, or over the "
                       "hard time limit)")
         return "failed"
+    outcome = _guarded(task, store, job, unit, lambda params: body(app, store, params, attempt))
+    if outcome == "ok" and attempt.key is not None:
+        jobs.end_attempt(store.index, job_id, attempt.key)
+    return outcome
+
+
+def run_inner(task: Task, store: DatasetStore, job_id: str, unit: str, body: Body, attempt: Attempt) -> str:
+    """Run the unit ``body`` inside the running message's unit, unless the job has finished meanwhile: with
+    the message's attempt (whose start count covers it) and its own error label."""
+    job = jobs.get_job(store.index, job_id)
+    if job.state in jobs.FINAL_STATES:
+        return job.state
+    app = cast(RetampCelery, task.app)
+    return _guarded(task, store, job, unit, lambda params: body(app, store, params, attempt))
+
+
+def _guarded(task: Task, store: DatasetStore, job: JobRecord, unit: str, run: Callable[[GenerateParams], None]) -> str:
+    """Run the unit on the job's parameters; a failure fails the job (after the retries, when unexpected)."""
+    job_id = job.job_id
     try:
-        body(app, store, GenerateParams.from_json(jobs.job_params(job)))
-        jobs.end_attempt(store.index, job_id, attempt)
+        run(GenerateParams.from_json(jobs.job_params(job)))
     except (RetampError, SoftTimeLimitExceeded) as exc:
         jobs.fail_job(store.index, job_id, f"{unit}: {type(exc).__name__}: {exc}")
         return "failed"
@@ -97,28 +135,26 @@ def start_job(self: Task, job_id: str) -> str:
     """Mark the job running, enqueue a root unit per configuration it starts from but the first, and plan the
     first here (one broker hop less per job; the other roots are out for other workers before it starts)."""
 
-    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
+    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams, attempt: Attempt) -> None:
         jobs.start_job(store.index, job_id)
         for i in range(1, params.configs):
             submit(app, ROOT_UNIT, job_id, i)
         if params.configs:
-            run_unit(self, job_id, "root 0", _root(job_id, 0), 0, name=ROOT_UNIT)
+            run_inner(self, store, job_id, "root 0", _root(job_id, 0), attempt)
 
     return run_unit(self, job_id, "start", body)
 
 
 @shared_task(name=ROOT_UNIT, bind=True, max_retries=MAX_RETRIES)
 def plan_root(self: Task, job_id: str, index: int) -> str:
-    """Sample (or load) the job's ``index``-th configuration, store it and plan it."""
+    """Sample (or load) the job's ``index``-th configuration and plan it (the unit stores it)."""
 
     return run_unit(self, job_id, f"root {index}", _root(job_id, index), index)
 
 
 def _root(job_id: str, index: int) -> Body:
-    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
-        config = root_configuration(params, store, index)
-        store.write_unit([config], [])
-        _plan(app, store, params, job_id, config, 0)
+    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams, attempt: Attempt) -> None:
+        _plan(app, store, params, attempt, root_configuration(params, store, index), 0)
 
     return body
 
@@ -126,28 +162,30 @@ def _root(job_id: str, index: int) -> Body:
 @shared_task(name=PLAN_UNIT, bind=True, max_retries=MAX_RETRIES)
 def plan_configuration(self: Task, job_id: str, configuration_id: str, level: int) -> str:
     """Plan one stored configuration."""
-    return run_unit(self, job_id, f"plan {configuration_id[:12]}", _stored(job_id, configuration_id, level),
+    return run_unit(self, job_id, f"plan {configuration_id[:12]}", _stored(configuration_id, level),
                     configuration_id, level)
 
 
-def _stored(job_id: str, configuration_id: str, level: int) -> Body:
-    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
-        _plan(app, store, params, job_id, store.get_configuration(configuration_id), level)
+def _stored(configuration_id: str, level: int) -> Body:
+    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams, attempt: Attempt) -> None:
+        _plan(app, store, params, attempt, store.get_configuration(configuration_id), level)
 
     return body
 
 
 def _plan(
-    app: RetampCelery, store: DatasetStore, params: GenerateParams, job_id: str, config: ConfigurationRecord, level: int
+    app: RetampCelery, store: DatasetStore, params: GenerateParams, attempt: Attempt, config: ConfigurationRecord,
+    level: int,
 ) -> None:
     """Plan ``config``; enqueue the drop from its best plan when the job goes deeper; count the unit."""
     planned = plan_unit(params, store, config)
     goes_on = planned.best is not None and level < params.depth and params.drops > 0
     if goes_on and planned.best is not None:
-        submit(app, DROP_UNIT, job_id, planned.best.plan_id, level)
+        if planned.trajectory is not None:
+            app.recent.put(planned.best.plan_id, planned.trajectory)
+        submit(app, DROP_UNIT, attempt.job_id, planned.best.plan_id, level)
     unreached = 0 if goes_on or level == params.depth else subtree_units(params, level) - 1
-    key = f"plan:{level}:{config.parent_plan_id}:{config.configuration_id}"
-    jobs.complete_unit(store.index, job_id, key, 1 + unreached)
+    attempt.complete(store.index, f"plan:{level}:{config.parent_plan_id}:{config.configuration_id}", 1 + unreached)
 
 
 @shared_task(name=DROP_UNIT, bind=True, max_retries=MAX_RETRIES)
@@ -155,16 +193,17 @@ def drop_from_plan(self: Task, job_id: str, plan_id: str, level: int) -> str:
     """Drop from one plan; enqueue a plan unit per feasible g¹ but the first, count the units lost to the
     others, then run the first g¹'s plan unit here."""
 
-    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams) -> None:
-        dropped = drop_unit(params, store, store.get_plan(plan_id))
+    def body(app: RetampCelery, store: DatasetStore, params: GenerateParams, attempt: Attempt) -> None:
+        plan = store.get_plan(plan_id)
+        dropped = drop_unit(params, store, plan, app.recent.get(plan))
         for child in dropped.children[1:]:
             submit(app, PLAN_UNIT, job_id, child.configuration_id, level + 1)
         lost = params.drops - len(dropped.children)
-        jobs.complete_unit(store.index, job_id, f"drop:{plan_id}", lost * subtree_units(params, level + 1))
+        attempt.complete(store.index, f"drop:{plan_id}", lost * subtree_units(params, level + 1),
+                         last=not dropped.children)
         if dropped.children:
             first = dropped.children[0].configuration_id
-            run_unit(self, job_id, f"plan {first[:12]}", _stored(job_id, first, level + 1), first, level + 1,
-                     name=PLAN_UNIT)
+            run_inner(self, store, job_id, f"plan {first[:12]}", _stored(first, level + 1), attempt)
 
     return run_unit(self, job_id, f"drop {plan_id[:12]}", body, plan_id, level)
 
