@@ -1,15 +1,22 @@
 """Benchmark of the service: what HTTP, the broker and the worker add to a job, and two workers' speedup.
 
 Prints one JSON object:
-- ``overhead_share``: per seed, the end-to-end time of a job through the embedded service (``retamp serve``:
-  POST /jobs until GET /jobs/{id} reports done; worker warm) over the time of the same job run in this
-  process by ``generate`` (warm too); the median of these ratios, minus one. Each seed runs in both arms,
-  into fresh data folders. The planner works to wall-clock budgets, so under load the two arms may find
-  different plans: ``same_successful_plans`` says per seed whether they stored as many. Goal < 0.05.
-- ``two_worker_speedup``: one job of independent units (sampled configurations) with one worker process
-  over the same job with two. Goal >= 1.8, bounded by the CPU cores this machine gives (``cpus``).
-Raw times are included. ``--quick`` runs fewer repeats and a smaller speedup job; ``--broker URL`` runs
-the service on another broker (e.g. redis://127.0.0.1:6379/14) instead of the embedded one.
+- ``overhead_share``: per seed, the end-to-end time of a job through the embedded service (``retamp serve``
+  with one worker: POST /jobs until GET /jobs/{id} reports done) over the time of the same job run in this
+  process by ``generate``; the median of these ratios, minus one. Goal < 0.05. The two arms run one after
+  the other for each seed, in alternating order, so that load from elsewhere falls on both alike. The
+  planner works to wall-clock budgets, so under load the two arms may find different plans:
+  ``same_successful_plans`` says per seed whether they stored as many.
+- ``two_worker_speedup``: the time of one job of independent configurations on a service with one worker
+  over the same job on a service with two; the median over repeats (each repeat a new seed, run on both
+  services in alternating order). Goal >= 1.8, bounded by the CPU cores this machine gives (``cpus``) and
+  by what else runs on them: ``load_average`` is the machine's 1-minute load before each timed run.
+
+Both arms are warm before anything is timed: the services' workers and this process have planned, dropped
+and stored a job of the same kind (imports, compiled kernels, models), with a root configuration for
+every worker process. Every timed value is listed. ``--quick`` runs smaller jobs and fewer repeats;
+``--broker URL`` runs the services on another broker (e.g. redis://127.0.0.1:6379/14, two services at once:
+databases URL and URL + 1) instead of the embedded one.
 """
 
 from __future__ import annotations
@@ -25,7 +32,8 @@ import sys
 import tempfile
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,9 +41,23 @@ import httpx
 
 TOKEN = "bench-service-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-POLL_S = 0.05
-OVERHEAD_JOB = {"family": "husky", "configs": 1, "drops": 1, "plans": 2, "depth": 1, "budget_s": 5.0}
-SPEEDUP_JOB = {"family": "random", "robots": 1, "objects": 1, "drops": 1, "plans": 2, "depth": 1, "budget_s": 5.0}
+POLL_S = 0.1
+"""Interval of GET /jobs/{id} while a job runs (each poll costs the server a request)."""
+UNIT = {"family": "husky", "plans": 2, "depth": 1, "budget_s": 5.0}
+
+
+@dataclass(frozen=True)
+class Plan:
+    overhead_job: dict[str, Any]
+    seeds: list[int]
+    speedup_job: dict[str, Any]
+    repeats: int
+
+
+FULL = Plan({**UNIT, "configs": 2, "drops": 2}, [1, 2, 3], {**UNIT, "configs": 8, "drops": 1}, 3)
+QUICK = Plan({**UNIT, "configs": 1, "drops": 2}, [1, 2], {**UNIT, "configs": 4, "drops": 1}, 1)
+WARM_SEED = 10_000
+SPEEDUP_SEED = 20_000
 GOALS = {"overhead_share": 0.05, "two_worker_speedup": 1.8}
 
 
@@ -43,6 +65,10 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def load_1m() -> float:
+    return round(os.getloadavg()[0], 2)
 
 
 @contextmanager
@@ -118,63 +144,90 @@ def _successes(client: httpx.Client) -> int:
     return int(client.get("/stats").json()["by_status"].get("success", 0))
 
 
-def overhead(tmp: Path, seeds: list[int], broker: str | None) -> dict[str, Any]:
-    """Each seed in process, then through the service, one after the other (both warm), so that load from
-    elsewhere falls on both arms alike."""
-    warm = {**OVERHEAD_JOB, "seed": 10_000}  # the same kind of work: first calls (compilation, models) paid here
+def warm(client: httpx.Client, job: dict[str, Any], workers: int, seed: int) -> float:
+    """One untimed job of the benchmark's kind, with root configurations for each worker process."""
+    return through_service(client, {**job, "configs": 2 * workers, "seed": seed})
+
+
+def overhead(client: httpx.Client, tmp: Path, job: dict[str, Any], seeds: list[int]) -> dict[str, Any]:
+    in_process(tmp / "warm-local", {**job, "configs": 2, "seed": WARM_SEED})
     local: list[float] = []
     served: list[float] = []
     same_plans: list[bool] = []
-    with service(tmp / "served", 1, broker) as client:
-        in_process(tmp / "warm-local", warm)
-        through_service(client, warm)
-        for seed in seeds:
-            body = {**OVERHEAD_JOB, "seed": seed}
+    load: list[float] = []
+    for i, seed in enumerate(seeds):
+        body = {**job, "seed": seed}
+        load.append(load_1m())
+        before = _successes(client)
+        if i % 2 == 0:
             seconds, plans = in_process(tmp / f"local-{seed}", body)
-            local.append(seconds)
-            before = _successes(client)
             served.append(through_service(client, body))
-            same_plans.append(_successes(client) - before == plans)
+        else:
+            served.append(through_service(client, body))
+            seconds, plans = in_process(tmp / f"local-{seed}", body)
+        local.append(seconds)
+        same_plans.append(_successes(client) - before == plans)
     ratios = [s / t for s, t in zip(served, local, strict=True)]
     return {
         "overhead_share": round(statistics.median(ratios) - 1.0, 4),
         "overhead_share_of_sums": round(sum(served) / sum(local) - 1.0, 4),
-        "overhead_job": OVERHEAD_JOB,
+        "overhead_shares": [round(r - 1.0, 4) for r in ratios],
+        "overhead_job": job,
         "overhead_seeds": seeds,
         "in_process_s": [round(t, 3) for t in local],
         "service_s": [round(t, 3) for t in served],
         "same_successful_plans": same_plans,
+        "overhead_load_average": load,
     }
 
 
-def speedup(tmp: Path, configs: int, broker: str | None) -> dict[str, Any]:
-    body = {**SPEEDUP_JOB, "configs": configs, "seed": 7}
-    warm = {**SPEEDUP_JOB, "configs": 4, "seed": 20_000}
-    times = {}
-    for workers in (1, 2):
-        with service(tmp / f"workers-{workers}", workers, broker) as client:
-            through_service(client, warm)
-            times[workers] = through_service(client, body)
+def speedup(one: httpx.Client, two: httpx.Client, job: dict[str, Any], repeats: int) -> dict[str, Any]:
+    times: dict[int, list[float]] = {1: [], 2: []}
+    load: list[float] = []
+    for r in range(repeats):
+        body = {**job, "seed": SPEEDUP_SEED + r}
+        load.append(load_1m())
+        order = [(1, one), (2, two)] if r % 2 == 0 else [(2, two), (1, one)]
+        for workers, client in order:
+            times[workers].append(through_service(client, body))
+    ratios = [a / b for a, b in zip(times[1], times[2], strict=True)]
     return {
-        "two_worker_speedup": round(times[1] / times[2], 3),
-        "speedup_job": {**SPEEDUP_JOB, "configs": configs},
-        "one_worker_s": round(times[1], 3),
-        "two_workers_s": round(times[2], 3),
+        "two_worker_speedup": round(statistics.median(ratios), 3),
+        "two_worker_speedups": [round(r, 3) for r in ratios],
+        "speedup_job": job,
+        "one_worker_s": [round(t, 3) for t in times[1]],
+        "two_workers_s": [round(t, 3) for t in times[2]],
+        "speedup_load_average": load,
     }
+
+
+def _second_broker(broker: str | None) -> str | None:
+    """The broker of the two-worker service: the embedded one of its own data folder, or the next database."""
+    if broker is None:
+        return None
+    base, _, db = broker.rpartition("/")
+    return f"{base}/{int(db) + 1}" if db.isdigit() else broker
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="fewer repeats, a smaller speedup job")
+    parser.add_argument("--quick", action="store_true", help="smaller jobs, fewer repeats")
     parser.add_argument("--broker", default=None, help="broker URL of the service (default: the embedded one)")
     args = parser.parse_args()
+    plan = QUICK if args.quick else FULL
     t0 = time.perf_counter()
-    seeds, configs = ([1, 2], 6) if args.quick else ([1, 2, 3, 4, 5], 12)
     result: dict[str, Any] = {"benchmark": "service", "quick": args.quick, "broker": args.broker or "embedded",
-                              "cpus": len(os.sched_getaffinity(0))}
-    with tempfile.TemporaryDirectory(prefix="retamp-bench-service-") as tmp:
-        result.update(overhead(Path(tmp), seeds, args.broker))
-        result.update(speedup(Path(tmp), configs, args.broker))
+                              "cpus": len(os.sched_getaffinity(0)), "load_average_start": load_1m()}
+    with tempfile.TemporaryDirectory(prefix="retamp-bench-service-") as name, ExitStack() as stack:
+        tmp = Path(name)
+        one = stack.enter_context(service(tmp / "one-worker", 1, args.broker))
+        warm(one, plan.overhead_job, 1, WARM_SEED)
+        warm(one, plan.speedup_job, 1, WARM_SEED + 1)
+        result.update(overhead(one, tmp, plan.overhead_job, plan.seeds))
+        two = stack.enter_context(service(tmp / "two-workers", 2, _second_broker(args.broker)))
+        warm(two, plan.speedup_job, 2, WARM_SEED + 2)
+        result.update(speedup(one, two, plan.speedup_job, plan.repeats))
+    result["load_average_end"] = load_1m()
     result["goals"] = {
         "overhead_share < 0.05": result["overhead_share"] < GOALS["overhead_share"],
         "two_worker_speedup >= 1.8": result["two_worker_speedup"] >= GOALS["two_worker_speedup"],
