@@ -4,9 +4,9 @@ Every check is exact on the approximate model: spheres (robots), oriented boxes 
 objects, held boxes). Conventions: functions named ``*_valid`` return True when *free*; every other
 check returns True when something *collides*. A time ``t`` is in trajectory steps.
 
-Order of work per state, cheapest and likeliest first, exiting at the first collision: robot by robot,
-its kinematics, its links (distal first) against the static boxes (the floor is one comparison) and its
-self-collision; then robot pairs. Broad phase: per-state arm bounds (pairs), per-link and per-group bounding spheres,
+Order of work per state, cheapest and likeliest first, exiting at the first collision: every robot's
+links (distal first) against the static boxes (the floor is one comparison), then self-collision,
+then robot pairs. Broad phase: per-state arm bounds (pairs), per-link and per-group bounding spheres,
 per-group capsules (segment-segment and point-segment distances), then the spheres themselves, which
 are moved to the world frame only when their group is hit. In self and robot–robot checks a group that
 covers a capsule geom is that capsule (``grp_cap``): exact, without the spheres' excess; a cylinder's
@@ -630,11 +630,14 @@ def _run(
                             break
                     if hit:
                         break
-            # self-collision (group pairs MuJoCo checks) and the held box against the own arm, before the
-            # next robot's kinematics: a folded arm ends the state early
-            if check:
-                _place_groups(Fr, gbd, wg, seg, wseg, gl, ngrp[r], r)
-                sstamp[r] = st
+        # --- self-collision (group pairs MuJoCo checks) and the held box against the own arm
+        if not hit and (what & STATIC) != 0:
+            for r in range(R):
+                if not present[ip, r] or (focus >= 0 and focus != r):
+                    continue
+                if sstamp[r] != st:
+                    _place_groups(Fr, gbd, wg, seg, wseg, gl, ngrp[r], r)
+                    sstamp[r] = st
                 for p in range(nself[r]):
                     ga = spairs[r, p, 0]
                     gb = spairs[r, p, 1]
@@ -646,10 +649,13 @@ def _run(
                     if _groups_hit(Fr, sph, wsph, gs, gl, placed, st, wseg, rho, cap, exact, d2, r, ga, r, gb):
                         hit = True
                         break
-                # link 6 (wrist 3 and the tool) is rigid with the held box: not tested against it
-                if not hit and hnow[r]:
-                    hit = _box_vs_robot(Fr, sph, wsph, wl, wg, lg, gs, gl, gm, off[r], placed, st, r, 5, hc, hR, hw, r)
                 if hit:
+                    break
+                # link 6 (wrist 3 and the tool) is rigid with the held box: not tested against it
+                if hnow[r] and _box_vs_robot(
+                    Fr, sph, wsph, wl, wg, lg, gs, gl, gm, off[r], placed, st, r, 5, hc, hR, hw, r
+                ):
+                    hit = True
                     break
         # --- robot pairs
         if not hit and (what & PAIRS) != 0:
