@@ -15,7 +15,7 @@ from retamp.errors import InvalidInputError, SamplingError
 from retamp.settings import get_settings
 from schemas import SceneConfig
 from services.scenes.families.base import FamilyConfig, PlacementError, Range, SceneFamily
-from services.scenes.feasibility import check, pick_and_place_robots
+from services.scenes.feasibility import check, pick_and_place_robots, reachable_robots
 from services.scenes.registry import get_family
 
 __all__ = ["configure", "sample"]
@@ -87,9 +87,19 @@ def sample(family: str, seed: int, *, tries: int | None = None, **overrides: Any
 def _needs_handover(scene: SceneConfig) -> list[str]:
     """Objects that no single robot can both pick at the start and place at the goal, by the planner's own
     criterion (:func:`services.scenes.feasibility.pick_and_place_robots`: the grasp must allow the place,
-    and the approach poses must be free on the planner's sphere model too).
+    and the approach poses must be free on the planner's sphere model too), and that reach both with the
+    other robots at their start (:func:`services.scenes.feasibility.reachable_robots`).
 
     Sampled scenes avoid them: a handover in the air needs the second robot to set the box down holding
     it by a side face, which rarely fits near a floor or table, so such samples are mostly unsolvable.
     """
-    return [oid for oid, robots in pick_and_place_robots(scene).items() if not robots]
+    from services.scenes.builder import build
+
+    model = build(scene, visual=False)
+    out = []
+    for oid, robots in pick_and_place_robots(scene, model).items():
+        # and with the other robots standing where they start, at the start and at the goal
+        both = set(reachable_robots(scene, oid, "start", model)) & set(reachable_robots(scene, oid, "goal", model))
+        if not set(robots) & both:
+            out.append(oid)
+    return out

@@ -125,3 +125,18 @@ def test_two_arms_whose_paths_cross_are_separated_in_time_and_validate() -> None
     twin = TaskPlanner(scene, again.motion, again.checker)
     assert twin.plan(seq) == outcome
     assert twin.last is not None and np.array_equal(twin.last.trajectory.q, q)
+
+
+@pytest.mark.parametrize(("family", "robots", "objects", "seed"), [("husky", 2, 2, 1001), ("conveyor", 4, 3, 1008)])
+def test_every_box_of_a_sampled_scene_has_a_task_the_planner_accepts(
+    family: str, robots: int, objects: int, seed: int
+) -> None:
+    from services.planning.registry import get_planner
+    from services.planning.sequences import SequenceSpace
+    from services.scenes.sampling import sample
+
+    scene = sample(family, seed, robots=robots, objects=objects)
+    setup = get_planner("strrt", scene, 0)
+    planner = TaskPlanner(scene, setup.motion, setup.checker)
+    space = SequenceSpace(scene, planner.reach(), allow=planner.task_possible)
+    assert all(any(t.type == "pick" for t in space.options[o.id]) for o in scene.objects)
