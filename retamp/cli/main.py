@@ -6,6 +6,7 @@ import typer
 
 from retamp import __version__
 from retamp.cli import dataset, scene
+from retamp.cli.candidates import candidates
 from retamp.cli.demo import demo
 from retamp.cli.evaluate import evaluate
 from retamp.cli.generate import generate
@@ -33,6 +34,7 @@ app.command("reconcile")(reconcile)
 app.command("train")(train)
 app.command("rank")(rank)
 app.command("evaluate")(evaluate)
+app.command("candidates")(candidates)
 
 
 @app.command("version")

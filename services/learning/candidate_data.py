@@ -12,10 +12,9 @@ run re-run with the same arguments goes on where it stopped.
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 from sqlalchemy import select
 
@@ -155,38 +154,3 @@ def build(store: DatasetStore, params: CandidateDataParams, progress: ProgressFn
     summary.wall_s = time.perf_counter() - started
     return summary
 
-
-def main(argv: list[str] | None = None) -> None:
-    """``python -m services.learning.candidate_data --family F [--family G ...] --configs N --data DIR``:
-    build each family in turn (one process, so the planner compiles once), progress on stderr, a JSON
-    summary line per family on stdout."""
-    import json
-    import sys
-    from pathlib import Path
-
-    from retamp.settings import Settings
-    from services.dataset.store import open_store
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
-    parser.add_argument("--family", required=True, choices=FAMILIES, action="append")
-    parser.add_argument("--configs", type=int, required=True)
-    parser.add_argument("--candidates", type=int, default=30)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--sequence-budget-s", type=float, default=5.0)
-    parser.add_argument("--max-wall-s", type=float, default=None, help="per family")
-    parser.add_argument("--data", type=Path, required=True)
-    args = parser.parse_args(argv)
-    for family in args.family:
-        params = CandidateDataParams(family, args.configs, args.candidates, args.seed, args.sequence_budget_s,
-                                     max_wall_s=args.max_wall_s)
-
-        def show(done: int, total: int, detail: str, family: str = family) -> None:
-            print(f"{time.strftime('%H:%M:%S')} {family} {detail}", file=sys.stderr, flush=True)
-
-        with open_store(Settings(data=args.data)) as store:
-            summary = build(store, params, show)
-        print(json.dumps({"family": family, **asdict(summary)}), flush=True)
-
-
-if __name__ == "__main__":
-    main()

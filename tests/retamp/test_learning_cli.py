@@ -93,3 +93,26 @@ def test_the_demo_step_ends_with_a_trained_model_and_one_rank_answer(tmp_path: P
     assert demo.summary["model"]["plans"] == 3 * 32
     assert demo.summary["rank"]["model_version"] == demo.summary["model"]["version"]
     assert demo.summary["rank"]["candidates"] >= 1 and "training_job" not in demo.summary
+
+
+def test_candidates_plans_and_stores_every_drawn_sequence_then_resumes(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    args = ["candidates", "--family", "conveyor", "--configs", "1", "--candidates", "2", "--sequence-budget-s", "5",
+            "--data", str(data)]
+    first = runner.invoke(app, args)
+    assert first.exit_code == 0, first.output
+    (summary,) = json.loads(first.stdout[first.stdout.index("{"):])["families"]
+    assert summary["family"] == "conveyor"
+    assert summary["attempts"] == 2 and summary["configurations"] == 1
+    with DatasetStore(Settings(data=data)).open() as store:
+        assert store.count_plans() == 2
+    again = runner.invoke(app, args)
+    assert again.exit_code == 0, again.output
+    (resumed,) = json.loads(again.stdout[again.stdout.index("{"):])["families"]
+    assert resumed["attempts"] == 0 and resumed["skipped"] == 1
+
+
+def test_candidates_refuses_an_unknown_family_and_names_the_known_ones(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["candidates", "--family", "kitchen", "--configs", "1", "--data", str(tmp_path)])
+    assert result.exit_code != 0
+    assert "kitchen" in _flat(result.output) and "conveyor" in _flat(result.output)
