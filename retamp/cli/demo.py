@@ -27,7 +27,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from retamp.cli.common import DataOption, err_console, fail, print_json
 from retamp.cli.serve import stop
 
-START_TIMEOUT_S = 90.0
+START_TIMEOUT_S = 900.0
 JOB_TIMEOUT_S = 600.0
 STOP_TIMEOUT_S = 60.0
 
@@ -179,7 +179,8 @@ def embedded_service(data: Path, port: int, token: str) -> Iterator[str]:
             env=env, stdout=log, stderr=subprocess.STDOUT,
         )
     try:
-        with err_console.status("starting the service (API and one worker process)"):
+        with err_console.status("starting the service (API and one worker process; a machine's first start compiles "
+                                "the planner, a few minutes)"):
             deadline = time.monotonic() + START_TIMEOUT_S
             while not _healthy(url):
                 if proc.poll() is not None or time.monotonic() > deadline:
