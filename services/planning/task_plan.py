@@ -38,7 +38,7 @@ from services.planning.tracks import PlanState, Track
 from services.planning.validation import ValidationReport, validate
 from services.planning.world_state import ObjectTimeline, ee_poses7, initial_holdings
 from services.scenes.feasibility import grasp_poses
-from services.scenes.grasping import Candidate, grasp_candidates, grasp_in_ee, place_frames
+from services.scenes.grasping import Candidate, grasp_candidates, grasp_in_ee, place_candidates, place_frames
 
 Array = NDArray[np.float64]
 MotionPlanner = Callable[[MotionQuery], "Array | None"]
@@ -579,11 +579,8 @@ class TaskPlanner:
         key = (r, k, "goal", rel.tobytes())
         if key not in self._candidates:
             self._reset(self.initial)
-            out = []
-            for T_obj in self._goal_frames(k):
-                T = T_obj @ rigid_inverse(rel)
-                out.extend(self._ik_pairs(r, T, held=k, ignore=k, rel=rel))
-            self._candidates[key] = out
+            robot, goal = self.scene.robots[r], self.scene.objects[k].goal
+            self._candidates[key] = place_candidates(robot, goal, rel, *self._pair_tests(r, held=k, ignore=k, rel=rel))
         return self._candidates[key]
 
     def _place_candidates_any(self, r: int, k: int) -> list[Array]:
@@ -607,8 +604,13 @@ class TaskPlanner:
 
     def _ik_pairs(self, r: int, T_ee: Array, held: int, ignore: int, rel: Array | None) -> list[Candidate]:
         """Collision-free IK solutions at ``T_ee``, each with its collision-free approach configuration
-        (:func:`services.scenes.grasping.grasp_candidates`, the criterion the scene sampler checks too); the
-        approach must be free on both checkers."""
+        (:func:`services.scenes.grasping.grasp_candidates`, the criterion the scene sampler checks too)."""
+        return grasp_candidates(self.scene.robots[r], T_ee, *self._pair_tests(r, held, ignore, rel))
+
+    def _pair_tests(
+        self, r: int, held: int, ignore: int, rel: Array | None
+    ) -> tuple[Callable[[Array], bool], Callable[[Array], bool]]:
+        """The tests of a candidate configuration (exact) and of its approach (free on both checkers)."""
 
         def free_at(q: Array) -> bool:
             return self.exact.free(r, q, 0.0, held, ignore, held != NOT_HELD, rel, alone=True)
@@ -616,7 +618,7 @@ class TaskPlanner:
         def free_above(q: Array) -> bool:  # the planner's checker first: it is the faster one
             return all(c.free(r, q, 0.0, held, NOT_HELD, False, rel, alone=True) for c in self._checkers()[::-1])
 
-        return grasp_candidates(self.scene.robots[r], T_ee, free_at, free_above)
+        return free_at, free_above
 
     def _assemble(self, sequence: Sequence, state: PlanState) -> PlannedSequence:
         makespan = state.horizon()
