@@ -154,11 +154,11 @@ def encode(
     x[bi[has2], ti[has2], off + 3 : off + 6] = robots[r2[has2], :3]
     x[bi, ti, off + 6 : off + 12] = robots[r1, 3:]
     x[bi[has2], ti[has2], off + 12 : off + 18] = robots[r2[has2], 3:]
-    x[bi, ti, off + 18 : off + 35] = objects[ob]
+    x[bi, ti, off + 18 : off + len(_BODY)] = objects[ob]
     if with_derived:
         grid = np.zeros((3, len(seqs), MAX_TASKS), dtype=np.int64)
         grid[:, bi, ti] = (r1, r2, ob)
-        x[:, :, off + 35 :] = derived(scene, grid[0], grid[1], grid[2], padding)
+        x[:, :, off + len(_BODY) :] = derived(scene, grid[0], grid[1], grid[2], padding)
     return SequenceFeatures(x, padding)
 
 

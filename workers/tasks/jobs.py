@@ -78,10 +78,10 @@ def run_unit(task: Task, job_id: str, unit: str, body: Body, *args: object) -> s
         raise
     if job.state in jobs.FINAL_STATES:
         return job.state
-    attempt = Attempt(job_id, ":".join([task.name, *map(str, args)]))
-    assert attempt.key is not None
+    key = ":".join([task.name, *map(str, args)])
+    attempt = Attempt(job_id, key)
     try:
-        starts = jobs.begin_attempt(store.index, job_id, attempt.key)
+        starts = jobs.begin_attempt(store.index, job_id, key)
     except Exception as exc:
         _retry(task, exc)
         raise
