@@ -55,6 +55,8 @@ _FAST = {"contract", "reassoc", "nsz"}
 approximate functions and no NaN/inf assumptions."""
 STATIC, PAIRS = 1, 2
 """Bits of :func:`_run`'s ``what``: static boxes and self-collision; robot pairs."""
+MOTION_CHUNK = 16
+"""States of a motion filled and checked at a time: a blocked motion stops after the first chunk that is hit."""
 
 
 class Timeline(NamedTuple):
@@ -67,7 +69,7 @@ class Timeline(NamedTuple):
     held_h: Array  # (R, T, 3) its half extents
     bound: Array  # (R, T, 4) world sphere holding the robot (and its held box) at that step
     step_disp: Array  # (R, T) bound on how far any point of it moves from step k to k + 1
-    step_ratio: Array  # (R, T) the same divided by each sphere's radius (max), k to k + 1
+    step_ratio: Array  # (R, T) the same divided by each sphere's step radius (max), k to k + 1
 
 
 # ------------------------------------------------------------------------------------ leaf helpers
@@ -1045,16 +1047,16 @@ def motion_substeps(
     """How many equal sub-steps :func:`motion_valid` splits a motion into (at least 1).
 
     Robot ``r``'s spheres move at most ``sum_j |Δq_j| · lever[s, j]`` (lever: a bound on the distance
-    from joint j's axis); each sub-step keeps that below ``fraction · radius`` for every sphere and
-    for its held box (radius: its smallest half extent). The other robots' ``step_ratio`` bounds their
-    spheres' motion in radii per step; the sub-steps keep that below ``fraction`` as well.
+    from joint j's axis); each sub-step keeps that below ``fraction · step_radius`` for every sphere and
+    below ``fraction`` of its smallest half extent for its held box. The other robots' ``step_ratio`` bounds
+    their spheres' motion in step radii per step; the sub-steps keep that below ``fraction`` as well.
     """
     need = 0.0
     for s in range(world.n_sph[r]):
         d = 0.0
         for j in range(6):
             d += abs(q_b[j] - q_a[j]) * world.lever[r, s, j]
-        need = max(need, d / world.sph[r, s, 3])
+        need = max(need, d / world.step_radius[r, s])
     if world.held_on[r]:
         ext, small = _held_lever(world, r, world.held_pose[r], world.held_h[r])
         need = max(need, _held_disp(world, r, q_a, q_b, ext) / small)
@@ -1079,19 +1081,24 @@ def motion_valid(
 
     Checks the states at ``i / n`` for ``i = 1 … n`` (the start state is taken as checked already),
     ``n`` from :func:`motion_substeps`: between two checked states no sphere of any robot moves by
-    more than ``world.fraction`` (default 0.5) of its radius.
+    more than ``world.fraction`` (default 0.5) of its step radius (its radius, at least 2 cm).
     """
     n = motion_substeps(world, r, q_a, t_a, q_b, t_b, timeline)
-    Q, present, hon, hT, hh, T = _inputs(world, n)
+    m = min(n, MOTION_CHUNK)
+    Q, present, hon, hT, hh, T = _inputs(world, m)
+    out = np.zeros(m, dtype=np.bool_)
     q = np.empty(6)
-    for i in range(n):
-        s = (i + 1) / n
-        for j in range(6):
-            q[j] = q_a[j] + s * (q_b[j] - q_a[j])
-        T[i] = t_a + s * (t_b - t_a)
-        _fill_inputs(world, timeline, r, q, T[i], i, Q, present, hon, hT, hh)
-    out = np.zeros(n, dtype=np.bool_)
-    return _run(world, Q, T, present, hon, hT, hh, r, STATIC | PAIRS, True, out) < 0
+    for c0 in range(0, n, m):  # in chunks: a blocked motion is most often blocked near its start
+        c = min(m, n - c0)
+        for i in range(c):
+            s = (c0 + i + 1) / n
+            for j in range(6):
+                q[j] = q_a[j] + s * (q_b[j] - q_a[j])
+            T[i] = t_a + s * (t_b - t_a)
+            _fill_inputs(world, timeline, r, q, T[i], i, Q, present, hon, hT, hh)
+        if _run(world, Q[:c], T[:c], present[:c], hon[:c], hT[:c], hh[:c], r, STATIC | PAIRS, True, out[:c]) >= 0:
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -1125,7 +1132,7 @@ def _fill_step(world: World, tl: Timeline, o: int, k: int) -> None:  # pragma: n
         for j in range(6):
             d += abs(qb[j] - qa[j]) * world.lever[o, s, j]
         disp = max(disp, d)
-        ratio = max(ratio, d / world.sph[o, s, 3])
+        ratio = max(ratio, d / world.step_radius[o, s])
     for kk in (k, k + 1):
         if tl.held_on[o, kk]:
             ext, small = _held_lever(world, o, tl.held_pose[o, kk], tl.held_h[o, kk])

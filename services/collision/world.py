@@ -60,7 +60,11 @@ HELD_LINK = 7
 FLOOR_HALF = (1000.0, 1000.0, 0.5)
 DEFAULT_FRACTION = 0.5
 """:func:`~services.collision.kernels.motion_valid` checks states so close that no sphere moves more
-than this fraction of its radius between two of them."""
+than this fraction of its radius (at least :data:`STEP_RADIUS_FLOOR`) between two of them."""
+STEP_RADIUS_FLOOR = 0.02
+"""Smallest radius (m) the motion sub-step spacing is scaled to. The 2F-85's finger spheres are ~5 mm: scaled
+to their own radius a motion would need five times the states of a vacuum tool's (~20 per grid step, where
+the trajectory validation replays 4). The arm's and the vacuum tool's spheres are all larger."""
 SUPPORT_DISTANCE = 0.01
 """A box whose top is within this distance (m) of a robot's base origin, under it, supports the robot."""
 KIND_FLOOR, KIND_OBSTACLE, KIND_OBJECT = 0, 1, 2
@@ -89,6 +93,7 @@ class World(NamedTuple):
     self_pairs: IntArray  # (R, P, 2) group pairs checked for self-collision
     n_self: IntArray  # (R,)
     lever: Array  # (R, S, 6) |sphere displacement| <= sum_j |dq_j| * lever[.., j]
+    step_radius: Array  # (R, S) radius that scales motion sub-steps: max(radius, STEP_RADIUS_FLOOR)
     chain: Array  # (8,) |link origin - parent origin| (for lever bounds of held boxes)
     shoulder: Array  # (R, 3) world position of the shoulder-pan axis point (link 1 origin)
     reach: Array  # (R,) radius around ``shoulder`` that holds every sphere in any configuration
@@ -354,6 +359,7 @@ def build_world(
         self_pairs=self_pairs,
         n_self=n_self,
         lever=lever,
+        step_radius=np.maximum(sph[:, :, 3], STEP_RADIUS_FLOOR),
         chain=chain,
         shoulder=shoulder,
         reach=reach,

@@ -7,7 +7,7 @@ import pytest
 from numba import njit
 
 from services.collision import kernels as kn
-from services.collision.world import build_world
+from services.collision.world import STEP_RADIUS_FLOOR, build_world
 from services.kinematics.transforms import quat_to_matrix
 from services.kinematics.ur5e import link_frames
 from tests.services.collision.scenes import arm_and_box, four_arms
@@ -133,10 +133,12 @@ def test_checks_are_callable_from_numba() -> None:
 
 
 @pytest.mark.parametrize("end_effector", ["vacuum", "gripper"])
-def test_motion_substeps_keep_spheres_within_a_fraction_of_their_radius(end_effector: str) -> None:
+def test_motion_substeps_keep_spheres_within_a_fraction_of_their_step_radius(end_effector: str) -> None:
     world, _ = build_world(arm_and_box(end_effector))  # type: ignore[arg-type]
     tl = kn.empty_timeline(world)
     rng = np.random.default_rng(6)
+    step_radius = np.maximum(world.sph[0, : world.n_sph[0], 3], STEP_RADIUS_FLOOR)
+    assert np.array_equal(world.step_radius[0, : world.n_sph[0]], step_radius)
     for _ in range(20):
         qa, qb = rng.uniform(-3, 3, 6), rng.uniform(-3, 3, 6)
         n = kn.motion_substeps(world, 0, qa, 0.0, qb, 5.0, tl)
@@ -144,7 +146,7 @@ def test_motion_substeps_keep_spheres_within_a_fraction_of_their_radius(end_effe
         for i in range(1, n + 1):
             cur = kn.robot_spheres(world, 0, qa + (qb - qa) * i / n)
             moved = np.linalg.norm(cur[:, :3] - prev[:, :3], axis=1)
-            assert np.all(moved <= world.fraction * cur[:, 3] + 1e-12)
+            assert np.all(moved <= world.fraction * step_radius + 1e-12)
             prev = cur
 
 
