@@ -900,6 +900,8 @@ class StrrtStats(NamedTuple):
     compute_time_s: float
     first_solution_s: float
     """Wall-clock time until the first solution (``inf`` when unsolved)."""
+    first_solution_iterations: int = -1
+    """Iterations until the first solution (-1 when unsolved)."""
 
 
 @dataclass(frozen=True)
@@ -1145,11 +1147,16 @@ def plan_strrt(
     chunk = 64
     status = "max_iterations"
     first_solution = math.inf
+    last_iteration = p.max_iterations
+    first_iterations = -1
     while True:
         if is_[_SOLVED] and first_solution == math.inf:
             first_solution = time.perf_counter()
             deadline = min(deadline, first_solution + p.improve_budget_s)
-        left = p.max_iterations - int(is_[_ITER])
+            first_iterations = int(is_[_ITER])
+            if p.improve_iterations is not None:
+                last_iteration = min(last_iteration, first_iterations + p.improve_iterations)
+        left = last_iteration - int(is_[_ITER])
         if left <= 0:
             status = "max_iterations"
             break
@@ -1180,6 +1187,7 @@ def plan_strrt(
     solved = bool(is_[_SOLVED])
     if solved and first_solution == math.inf:
         first_solution = time.perf_counter()
+        first_iterations = int(is_[_ITER])
     path = tr[8][: int(is_[_BEST_LEN])].copy() if solved else empty
     goal = int(is_[_BEST_GOAL]) if solved else -1
     return result(
@@ -1197,5 +1205,6 @@ def plan_strrt(
             "state_checks": int(is_[_N_SV]) + 1,
             "motion_checks": int(is_[_N_MV]),
             "first_solution_s": first_solution - t_wall if solved else math.inf,
+            "first_solution_iterations": first_iterations if solved else -1,
         },
     )

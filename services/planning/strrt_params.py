@@ -51,6 +51,10 @@ class StrrtParams:
     float times a grid step may cut a corner of the path by up to ``vmax / 2``."""
     max_iterations: int = 20_000
     """Iterations of the main loop (one tree extension + connection attempt each)."""
+    improve_iterations: int | None = None
+    """Once solved, stop after this many more iterations (``None``: only the other conditions stop it). The
+    iteration counts, unlike the wall-clock budgets, keep a seeded query's result the same on a loaded
+    machine."""
     time_budget_s: float = 1.0
     """Wall-clock budget of one query (checked between chunks of iterations)."""
     improve_budget_s: float = math.inf
@@ -79,6 +83,7 @@ class StrrtParams:
             "time_weight": 0.0 <= self.time_weight <= 1.0,
             "goal_bias": 0.0 <= self.goal_bias <= 1.0,
             "max_iterations": self.max_iterations >= 0,
+            "improve_iterations": self.improve_iterations is None or self.improve_iterations >= 0,
             "time_budget_s": self.time_budget_s >= 0.0,
             "improve_budget_s": self.improve_budget_s >= 0.0,
             "stall_iterations": self.stall_iterations >= 0,

@@ -155,6 +155,18 @@ def test_improve_budget_stops_the_search_soon_after_the_first_solution() -> None
     assert first.arrival_time >= full.arrival_time
 
 
+def test_improve_iterations_count_from_the_first_solution() -> None:
+    common = {"max_iterations": 4000, "time_budget_s": 60.0, "stop_at_grid_optimum": False, "stall_iterations": 0}
+    first = plan(Q_LEFT, 0.0, Q_RIGHT, MOVING, StrrtParams(improve_iterations=0, **common), seed=7)
+    more = plan(Q_LEFT, 0.0, Q_RIGHT, MOVING, StrrtParams(improve_iterations=300, **common), seed=7)
+    assert first.solved and more.solved
+    assert first.stats.iterations == first.stats.first_solution_iterations > 0
+    assert more.stats.first_solution_iterations == first.stats.first_solution_iterations
+    assert more.stats.iterations == first.stats.iterations + 300
+    assert more.stats.status == first.stats.status == "max_iterations"
+    assert more.arrival_time <= first.arrival_time
+
+
 def test_goal_inside_a_permanent_obstacle_fails_within_the_budget() -> None:
     goal = Q_RIGHT.copy()
     goal[:2] = 0.0
