@@ -43,6 +43,13 @@ class Settings(BaseSettings):
     reconcile_interval_s: float = Field(
         default=60.0, gt=0, description="how often retamp serve and retamp reconcile look for such jobs"
     )
+    rank_threads: int = Field(
+        default=2,
+        ge=1,
+        le=256,
+        description="torch threads of one ranking forward pass (100 candidates take ~3.7 ms on one core, ~2.4 ms "
+        "on two)",
+    )
     max_unit_attempts: int = Field(
         default=6,
         ge=1,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import weakref
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, HTTPException
+from fastapi import APIRouter, Depends, HTTPException, Response
 
 from api.deps import StoreDep
 from schemas.learning import RankRequest, RankResponse
@@ -31,13 +31,15 @@ RankerDep = Annotated[Ranker, Depends(get_ranker)]
 
 
 @router.post("/rank", response_model=RankResponse)
-def rank(request: RankRequest, ranker: RankerDep) -> RankResponse:
+def rank(request: RankRequest, ranker: RankerDep) -> Response:
     """Order ``sequences`` (or up to ``candidates`` drawn by the server) by predicted makespan.
 
     404 when the scope has no active model or the model version or configuration id is unknown; 422 for an
     unknown scope, a scope of another family, or a sequence that does not fit the configuration.
     """
     try:
-        return answer(ranker, request)
+        response = answer(ranker, request)
     except (NoActiveModelError, ModelNotFoundError) as exc:
         raise HTTPException(404, str(exc)) from None
+    # serialised by pydantic's own encoder: FastAPI would validate the response again and walk it in Python
+    return Response(response.model_dump_json(), media_type="application/json")

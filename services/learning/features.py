@@ -112,10 +112,10 @@ def task_row(scene: SceneConfig, task: Task, unified: bool) -> NDArray[np.float3
 
 
 def encode(
-    scene: SceneConfig, sequences: Iterable[Sequence], unified: bool, with_derived: bool = True
+    scene: SceneConfig, sequences: Iterable[Sequence], unified: bool, with_derived: bool = True, checked: bool = False
 ) -> SequenceFeatures:
     """Encode sequences of one configuration (vectorised: the scene's blocks are gathered by index);
-    a sequence that does not fit the scene is refused."""
+    a sequence that does not fit the scene is refused (``checked``: the caller has checked them all)."""
     seqs = list(sequences)
     width = len(columns(unified, with_derived))
     x = np.zeros((len(seqs), MAX_TASKS, width), dtype=np.float32)
@@ -124,7 +124,8 @@ def encode(
     object_index = {o.id: i for i, o in enumerate(scene.objects)}
     b_idx, t_idx, kinds, first, second, objs = [], [], [], [], [], []
     for b, seq in enumerate(seqs):
-        check_fits(scene, seq)
+        if not checked:
+            check_fits(scene, seq)
         for i, task in enumerate(seq.tasks):
             b_idx.append(b)
             t_idx.append(i)

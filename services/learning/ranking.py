@@ -62,9 +62,9 @@ def resolve_scope(scene: SceneConfig, scope: str | None) -> str:
 class Ranker:
     """Ranks with the models of one store; safe to share between threads."""
 
-    def __init__(self, store: DatasetStore, threads: int = 1) -> None:
+    def __init__(self, store: DatasetStore, threads: int | None = None) -> None:
         self.store = store
-        self.threads = threads
+        self.threads = threads if threads is not None else store.settings.rank_threads
         self._nets: OrderedDict[str, MakespanNet] = OrderedDict()
         self._lock = threading.Lock()
 
@@ -80,12 +80,14 @@ class Ranker:
                 self._nets.popitem(last=False)
         return net
 
-    def predict(self, record: ModelRecord, scene: SceneConfig, sequences: list[Sequence]) -> np.ndarray:
-        """Predicted makespans (steps) of ``sequences`` in one forward pass."""
+    def predict(
+        self, record: ModelRecord, scene: SceneConfig, sequences: list[Sequence], checked: bool = False
+    ) -> np.ndarray:
+        """Predicted makespans (steps) of ``sequences`` in one forward pass (``checked``: they are known to fit)."""
         net = self.net(record)
         unified = is_unified(record.scope)
         with_derived = net.arch.n_features == len(columns(unified, True))
-        features = encode(scene, sequences, unified, with_derived)
+        features = encode(scene, sequences, unified, with_derived, checked=checked)
         if torch.get_num_threads() != self.threads:
             torch.set_num_threads(self.threads)
         with torch.inference_mode():
@@ -126,7 +128,7 @@ class Ranker:
                 check_covers(scene, seq, pending)
             except InvalidInputError as exc:
                 raise InvalidInputError(f"sequence {i} does not fit the configuration: {exc}") from None
-        predicted = self.predict(record, scene, sequences)
+        predicted = self.predict(record, scene, sequences, checked=True)
         order = np.argsort(predicted, kind="stable")
         ranked = [RankedSequence(sequences[i], float(predicted[i])) for i in order]
         return Ranking(record.version, scope, scene.content_hash(), ranked, enumerated, space_size)
