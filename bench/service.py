@@ -5,8 +5,8 @@ Prints one JSON object:
   with one worker: POST /jobs until GET /jobs/{id} reports done) over the time of the same job run in this
   process by ``generate``; the median of these ratios, minus one. Goal < 0.05. The two arms run one after
   the other for each seed, in alternating order, so that load from elsewhere falls on both alike. The
-  planner works to wall-clock budgets, so under load the two arms may find different plans:
-  ``same_successful_plans`` says per seed whether they stored as many.
+  planner's budgets are iterations and the searches end within their wall-clock budget, so both arms do the
+  same work: ``same_successful_plans`` says per seed whether they stored as many plans.
 - ``two_worker_speedup``: the time of one job of independent configurations on a service with one worker
   over the same job on a service with two; the median over repeats (each repeat a new seed, run on both
   services in alternating order). Goal >= 1.8, bounded by the CPU cores this machine gives (``cpus``) and
@@ -41,9 +41,13 @@ import httpx
 
 TOKEN = "bench-service-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-POLL_S = 0.1
-"""Interval of GET /jobs/{id} while a job runs (each poll costs the server a request)."""
-UNIT = {"family": "husky", "plans": 2, "depth": 1, "budget_s": 5.0}
+POLL_S = 0.02
+"""Interval of GET /jobs/{id} while an overhead job runs: it adds up to this much to the job's time."""
+SPEEDUP_POLL_S = 0.25
+"""The same for the speedup jobs (tens of seconds), where each poll would take CPU from the workers."""
+UNIT = {"family": "husky", "plans": 2, "depth": 1, "budget_s": 30.0}
+"""A search budget that the searches end well within (by their plan count or by trying every sequence), so
+that with the planner's iteration budgets both arms do the same work."""
 
 
 @dataclass(frozen=True)
@@ -54,8 +58,10 @@ class Plan:
     repeats: int
 
 
-FULL = Plan({**UNIT, "configs": 2, "drops": 2}, [1, 2, 3], {**UNIT, "configs": 8, "drops": 1}, 3)
-QUICK = Plan({**UNIT, "configs": 1, "drops": 2}, [1, 2], {**UNIT, "configs": 4, "drops": 1}, 1)
+SPEEDUP_UNIT = {**UNIT, "budget_s": 5.0}
+"""Searches cut at 5 s: no one configuration's unit outlasts the others by much (the job ends with its last)."""
+FULL = Plan({**UNIT, "configs": 3, "drops": 2}, [1, 2, 3], {**SPEEDUP_UNIT, "configs": 16, "drops": 1}, 3)
+QUICK = Plan({**UNIT, "configs": 1, "drops": 2}, [1, 2], {**SPEEDUP_UNIT, "configs": 4, "drops": 1}, 1)
 WARM_SEED = 10_000
 SPEEDUP_SEED = 20_000
 GOALS = {"overhead_share": 0.05, "two_worker_speedup": 1.8}
@@ -110,7 +116,7 @@ def service(data: Path, workers: int, broker: str | None) -> Iterator[httpx.Clie
         log.close()
 
 
-def through_service(client: httpx.Client, body: dict[str, Any]) -> float:
+def through_service(client: httpx.Client, body: dict[str, Any], poll_s: float = POLL_S) -> float:
     """Seconds from POST /jobs until the job is seen done."""
     t0 = time.perf_counter()
     response = client.post("/jobs", json=body)
@@ -120,7 +126,7 @@ def through_service(client: httpx.Client, body: dict[str, Any]) -> float:
         job = client.get(f"/jobs/{job_id}").json()
         if job["state"] not in ("queued", "running"):
             break
-        time.sleep(POLL_S)
+        time.sleep(poll_s)
     elapsed = time.perf_counter() - t0
     if job["state"] != "done":
         raise RuntimeError(f"job {job_id} ended {job['state']}: {job['error']}")
@@ -189,7 +195,7 @@ def speedup(one: httpx.Client, two: httpx.Client, job: dict[str, Any], repeats: 
         load.append(load_1m())
         order = [(1, one), (2, two)] if r % 2 == 0 else [(2, two), (1, one)]
         for workers, client in order:
-            times[workers].append(through_service(client, body))
+            times[workers].append(through_service(client, body, SPEEDUP_POLL_S))
     ratios = [a / b for a, b in zip(times[1], times[2], strict=True)]
     return {
         "two_worker_speedup": round(statistics.median(ratios), 3),
