@@ -13,6 +13,7 @@ from services.dataset import jobs
 from services.pipeline.params import JOB_KIND, GenerateParams, planned_units
 from workers.app import RetampCelery, create_celery
 from workers.dispatch import submit
+from workers.tasks.training import TRAIN
 
 
 def test_the_first_root_and_the_first_g1_run_in_the_task_that_creates_them(
@@ -33,6 +34,8 @@ def test_the_first_root_and_the_first_g1_run_in_the_task_that_creates_them(
     counting(app, tasks.START_JOB, job.job_id)
     done = store.get_job(job.job_id)
     assert done.state == "done" and done.done == done.total == 4, done
+    assert sent[-2:] == [TRAIN, TRAIN]  # the finished job asks for the refits (the threshold decides)
+    sent = sent[:-2]
     drops = sent.count(tasks.DROP_UNIT)
     assert sent[:2] == [tasks.START_JOB, tasks.ROOT_UNIT] and sent.count(tasks.ROOT_UNIT) == 1
     assert tasks.PLAN_UNIT not in sent and 1 <= drops <= 2 and len(sent) == 2 + drops, sent

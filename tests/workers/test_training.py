@@ -4,17 +4,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from fastapi.testclient import TestClient
 
 from api.app import create_app
 from retamp.settings import Settings
+from schemas.records import PlanFilter
 from services.dataset.store import DatasetStore
 from services.learning import registry
+from services.pipeline.params import JOB_KIND, GenerateParams, planned_units
 from tests.services.dataset import factory as records
 from tests.services.learning import factory
 from tests.workers.conftest import Worker
 from tests.workers.test_integration import AUTH, wait_for, wait_for_workers
 from workers.app import create_celery
+from workers.dispatch import submit
+from workers.tasks.jobs import START_JOB
+from workers.tasks.training import TRAIN
 
 
 def test_the_training_task_refits_on_request_and_on_the_threshold(tmp_path: Path) -> None:
@@ -35,6 +41,42 @@ def test_the_training_task_refits_on_request_and_on_the_threshold(tmp_path: Path
             assert task.apply(args=["conveyor", False, 2, "mse", "r3"]).get() not in ("up to date", first)
             assert len(registry.list_models(store, "conveyor")) == 2
             assert registry.active(store, "conveyor").plans_seen == 6 * 32
+    finally:
+        app.close_store()
+
+
+def test_a_finished_job_asks_for_the_refits_of_its_family_and_the_unified_model(tmp_path: Path) -> None:
+    settings = Settings(data=tmp_path / "data", retrain_threshold=1)
+    app = create_celery(settings, eager=True)
+    try:
+        store = app.store()
+        params = GenerateParams(family="random", configs=2, drops=0, plans=2, depth=0, robots=2, objects=2, seed=3,
+                                budget_s=5.0)
+        job = store.create_job(JOB_KIND, params.to_json(), total=planned_units(params))
+        submit(app, START_JOB, job.job_id)
+        assert store.get_job(job.job_id).state == "done"
+        plans = registry.count_plans_of(store, "random")
+        roots = {p.configuration_id for p in store.list_plans(PlanFilter(status="success"), limit=1000)}
+        if len(roots) < 2:
+            pytest.skip("the sampled job stored plans of fewer than two configurations")  # pragma: no cover
+        for scope in ("random", "unified"):
+            model = registry.active(store, scope)
+            assert model.plans_seen == plans and model.objective == "pairwise"
+        assert app.tasks[TRAIN].apply(args=["random", False, 2, "mse", ""]).get() == "up to date"
+    finally:
+        app.close_store()
+
+
+def test_an_automatic_refit_of_too_little_data_is_reported_not_raised(tmp_path: Path) -> None:
+    settings = Settings(data=tmp_path / "data", retrain_threshold=1)
+    app = create_celery(settings, eager=True)
+    try:
+        with DatasetStore(settings) as store:
+            factory.fill(store, configs=1)
+        answer = app.tasks[TRAIN].apply(args=["conveyor", False, 2, "mse", ""]).get()
+        assert answer.startswith("not trained:") and "split" in answer
+        forced = app.tasks[TRAIN].apply(args=["conveyor", True, 2, "mse", ""])
+        assert forced.failed()
     finally:
         app.close_store()
 

@@ -4,7 +4,9 @@ drop from one plan.
 Each takes ids, loads the job's parameters from the index, calls one unit of ``services.pipeline`` and
 counts the unit in the index. A unit enqueues the units it creates before it counts itself, so a worker
 lost in between leaves a duplicate (which writes and counts nothing) rather than a job that never ends.
-A cancelled or failed job's pending units do nothing.
+A cancelled or failed job's pending units do nothing. The unit that finishes a job asks the training queue to
+refit the job's family model and the unified model; the training task refits only when enough new plans
+came in since the scope's latest model (``RETAMP_RETRAIN_THRESHOLD``).
 
 A task whose unit creates planning units sends all but one and runs that one itself, under its own error
 label: the start task its first root, a drop its first g¹. A chain of units so waits for the broker once
@@ -33,15 +35,20 @@ from services.dataset import jobs
 from services.dataset.errors import NotFoundError
 from services.dataset.index import SqlIndex
 from services.dataset.store import DatasetStore
+from services.learning.scopes import UNIFIED
 from services.pipeline.params import GenerateParams, subtree_units
 from services.pipeline.units import drop_unit, plan_unit, root_configuration
 from workers.app import MAX_RETRIES, RetampCelery
 from workers.dispatch import submit
+from workers.tasks.training import TRAIN
 
 START_JOB = "retamp.start_job"
 ROOT_UNIT = "retamp.root_unit"
 PLAN_UNIT = "retamp.plan_unit"
 DROP_UNIT = "retamp.drop_unit"
+REFIT_EPOCHS = 30
+REFIT_OBJECTIVE = "pairwise"
+"""The objective of refits a finished job asks for (it ranks better than the MSE one on the ranking data)."""
 
 
 
@@ -53,11 +60,16 @@ class Attempt:
     job_id: str
     key: str | None
 
-    def complete(self, index: SqlIndex, unit: str, units: int, last: bool = True) -> None:
-        """Count ``unit`` done; with ``last``, the message's work is finished and its starts are forgotten."""
-        jobs.complete_unit(index, self.job_id, unit, units, attempt=self.key if last else None)
+    def complete(self, app: RetampCelery, index: SqlIndex, unit: str, units: int, last: bool = True) -> None:
+        """Count ``unit`` done; with ``last``, the message's work is finished and its starts are forgotten.
+        When the job is done now, ask for the refits it may have made due."""
+        job = jobs.complete_unit(index, self.job_id, unit, units, attempt=self.key if last else None)
         if last:
             self.key = None
+        if job.state == "done":
+            family = GenerateParams.from_json(jobs.job_params(job)).family
+            for scope in (family, UNIFIED):
+                submit(app, TRAIN, scope, False, REFIT_EPOCHS, REFIT_OBJECTIVE, "")
 
 
 Body = Callable[[RetampCelery, DatasetStore, GenerateParams, Attempt], None]
@@ -185,7 +197,7 @@ def _plan(
             app.recent.put(planned.best.plan_id, planned.trajectory)
         submit(app, DROP_UNIT, attempt.job_id, planned.best.plan_id, level)
     unreached = 0 if goes_on or level == params.depth else subtree_units(params, level) - 1
-    attempt.complete(store.index, f"plan:{level}:{config.parent_plan_id}:{config.configuration_id}", 1 + unreached)
+    attempt.complete(app, store.index, f"plan:{level}:{config.parent_plan_id}:{config.configuration_id}", 1 + unreached)
 
 
 @shared_task(name=DROP_UNIT, bind=True, max_retries=MAX_RETRIES)
@@ -199,7 +211,7 @@ def drop_from_plan(self: Task, job_id: str, plan_id: str, level: int) -> str:
         for child in dropped.children[1:]:
             submit(app, PLAN_UNIT, job_id, child.configuration_id, level + 1)
         lost = params.drops - len(dropped.children)
-        attempt.complete(store.index, f"drop:{plan_id}", lost * subtree_units(params, level + 1),
+        attempt.complete(app, store.index, f"drop:{plan_id}", lost * subtree_units(params, level + 1),
                          last=not dropped.children)
         if dropped.children:
             first = dropped.children[0].configuration_id

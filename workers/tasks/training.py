@@ -1,8 +1,10 @@
 """The training task: refit a scope's makespan model when asked, or when enough new plans came in.
 
 ``force`` trains whatever the count of new plans; otherwise the task trains only when the plans added
-since the scope's latest model reach ``settings.retrain_threshold``. A redelivered message finds the model
-its request already produced (``request_id`` in the model's data summary) and trains nothing.
+since the scope's latest model reach ``settings.retrain_threshold``, and a dataset too small to split (plans
+of one configuration) is reported, not raised: a job that finishes asks for such refits routinely. A
+redelivered message finds the model its request already produced (``request_id`` in the model's data
+summary) and trains nothing.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from typing import cast
 
 from celery import Task, shared_task
 
+from retamp.errors import InvalidInputError
 from services.learning import registry
 from services.learning.trainer import refit_due, train_and_register
 from services.learning.training import TrainParams
@@ -35,5 +38,10 @@ def train(
     if not force and not refit_due(store, scope, app.settings.retrain_threshold):
         return "up to date"
     params = TrainParams(scope=scope, epochs=epochs, objective=objective)
-    outcome = train_and_register(store, params, request_id=request_id or None)
+    try:
+        outcome = train_and_register(store, params, request_id=request_id or None)
+    except InvalidInputError as exc:
+        if force:
+            raise
+        return f"not trained: {exc}"
     return outcome.record.version
