@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -17,18 +19,26 @@ from tests.services.dataset import factory as records
 from tests.services.learning import factory
 from tests.workers.conftest import Worker
 from tests.workers.test_integration import AUTH, wait_for, wait_for_workers
-from workers.app import create_celery
+from workers.app import RetampCelery, create_celery
 from workers.dispatch import submit
 from workers.tasks.jobs import START_JOB
 from workers.tasks.training import TRAIN
 
 
-def test_the_training_task_refits_on_request_and_on_the_threshold(tmp_path: Path) -> None:
-    settings = Settings(data=tmp_path / "data", retrain_threshold=100)
-    app = create_celery(settings, eager=True)
-    task = app.tasks["retamp.train"]
+@contextmanager
+def eager_app(tmp_path: Path, threshold: int) -> Iterator[RetampCelery]:
+    """An eager Celery app on a data folder of its own, with the given refit threshold."""
+    app = create_celery(Settings(data=tmp_path / "data", retrain_threshold=threshold), eager=True)
     try:
-        with DatasetStore(settings) as store:
+        yield app
+    finally:
+        app.close_store()
+
+
+def test_the_training_task_refits_on_request_and_on_the_threshold(tmp_path: Path) -> None:
+    with eager_app(tmp_path, 100) as app:
+        task = app.tasks["retamp.train"]
+        with DatasetStore(app.settings) as store:
             factory.fill(store, configs=2)
             assert task.apply(args=["conveyor", False, 2, "mse", "r0"]).get() == "up to date"  # 64 new plans < 100
             assert registry.list_models(store, "conveyor") == []
@@ -41,14 +51,10 @@ def test_the_training_task_refits_on_request_and_on_the_threshold(tmp_path: Path
             assert task.apply(args=["conveyor", False, 2, "mse", "r3"]).get() not in ("up to date", first)
             assert len(registry.list_models(store, "conveyor")) == 2
             assert registry.active(store, "conveyor").plans_seen == 6 * 32
-    finally:
-        app.close_store()
 
 
 def test_a_finished_job_asks_for_the_refits_of_its_family_and_the_unified_model(tmp_path: Path) -> None:
-    settings = Settings(data=tmp_path / "data", retrain_threshold=1)
-    app = create_celery(settings, eager=True)
-    try:
+    with eager_app(tmp_path, 1) as app:
         store = app.store()
         params = GenerateParams(family="random", configs=2, drops=0, plans=2, depth=0, robots=2, objects=2, seed=3,
                                 budget_s=5.0)
@@ -63,22 +69,16 @@ def test_a_finished_job_asks_for_the_refits_of_its_family_and_the_unified_model(
             model = registry.active(store, scope)
             assert model.plans_seen == plans and model.objective == "pairwise"
         assert app.tasks[TRAIN].apply(args=["random", False, 2, "mse", ""]).get() == "up to date"
-    finally:
-        app.close_store()
 
 
 def test_an_automatic_refit_of_too_little_data_is_reported_not_raised(tmp_path: Path) -> None:
-    settings = Settings(data=tmp_path / "data", retrain_threshold=1)
-    app = create_celery(settings, eager=True)
-    try:
-        with DatasetStore(settings) as store:
+    with eager_app(tmp_path, 1) as app:
+        with DatasetStore(app.settings) as store:
             factory.fill(store, configs=1)
         answer = app.tasks[TRAIN].apply(args=["conveyor", False, 2, "mse", ""]).get()
         assert answer.startswith("not trained:") and "split" in answer
         forced = app.tasks[TRAIN].apply(args=["conveyor", True, 2, "mse", ""])
         assert forced.failed()
-    finally:
-        app.close_store()
 
 
 def test_post_models_train_reaches_a_real_training_worker(production: Settings, start_worker: Worker) -> None:
