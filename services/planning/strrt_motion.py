@@ -26,9 +26,11 @@ DEFAULT_PARAMS = StrrtParams(
 """Integer-time states, so the grid trajectory is exactly the path that was checked; edges of at most 10
 steps, so that no motion check spans a long stretch of the other robots' motion and extensions into narrow
 passages (a shelf level) are not rejected whole. Budgets in iterations, not seconds, so that a seeded plan
-is the same on a loaded machine: up to 4000 iterations to a first solution (on sampled scenes of the four
-families 99 % of the first solutions came within 2400, the slowest at 3200), then 500 to improve it (about
-30 ms; each iteration after a solution rewires and prunes). Only the search's deadline cuts a query short."""
+is the same on a loaded machine: up to 3000 iterations to a first solution (on sampled scenes of the four
+families 99 % of the first solutions came within 2400, the slowest at 3200), then 150 to improve it (an
+iteration after a solution rewires the goal tree and costs 3-4 times one before; 150 shortened the motions
+of sampled random and conveyor scenes by ~28 % over none, 500 by little more). Only the search's deadline
+cuts a query short."""
 _LOWER = np.ascontiguousarray(JOINT_LIMITS[:, 0])
 _UPPER = np.ascontiguousarray(JOINT_LIMITS[:, 1])
 

@@ -36,6 +36,7 @@ from services.dataset.errors import NotFoundError
 from services.dataset.index import SqlIndex
 from services.dataset.store import DatasetStore
 from services.learning.scopes import UNIFIED
+from services.learning.training import TrainParams
 from services.pipeline.params import GenerateParams, subtree_units
 from services.pipeline.units import drop_unit, plan_unit, root_configuration
 from workers.app import MAX_RETRIES, RetampCelery
@@ -46,7 +47,6 @@ START_JOB = "retamp.start_job"
 ROOT_UNIT = "retamp.root_unit"
 PLAN_UNIT = "retamp.plan_unit"
 DROP_UNIT = "retamp.drop_unit"
-REFIT_EPOCHS = 30
 REFIT_OBJECTIVE = "pairwise"
 """The objective of refits a finished job asks for (it ranks better than the MSE one on the ranking data)."""
 
@@ -69,7 +69,7 @@ class Attempt:
         if job.state == "done":
             family = GenerateParams.from_json(jobs.job_params(job)).family
             for scope in (family, UNIFIED):
-                submit(app, TRAIN, scope, False, REFIT_EPOCHS, REFIT_OBJECTIVE, "")
+                submit(app, TRAIN, scope, False, TrainParams.epochs, REFIT_OBJECTIVE, "")
 
 
 Body = Callable[[RetampCelery, DatasetStore, GenerateParams, Attempt], None]
