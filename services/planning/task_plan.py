@@ -52,7 +52,10 @@ MAX_CANDIDATES = 2
 SHOULDER_HEIGHT = 0.163
 """Height of the UR5e shoulder axis above its mount (m)."""
 MEETING_RISE = 0.25
-"""A handover happens this far (m) above the higher of the two shoulders, midway between them."""
+"""A handover happens this far (m) above the higher of the two shoulders."""
+MEETING_REACH = (0.0, 0.35, 0.6)
+"""Handover points: from midway between the shoulders, these shares of the way towards the workspace centre
+(two arms side by side, as on the Husky, cannot meet between their own shoulders)."""
 
 
 class _TouchWindow:
@@ -117,7 +120,7 @@ class TaskPlanner:
         """Compute time of every task planned successfully (motions only, validation excluded)."""
         self._side_places: dict[tuple[int, int], bool] = {}
         self._lb_places: dict[tuple[int, int], list[Array]] = {}
-        self._meetings: dict[tuple[int, int, int, bytes], list[tuple[Array, Candidate, Array]]] = {}
+        self._meetings: dict[tuple[int, int, int, bytes], list[tuple[list[Array], Candidate, Array]]] = {}
 
     # -- the search's protocol -------------------------------------------------------------------------
     def plan(self, sequence: Sequence, deadline: float | None = None) -> Outcome:
@@ -321,8 +324,16 @@ class TaskPlanner:
             raise TaskPlanningError(
                 f"task {index}: no handover pose of {oid!r} reachable by both {self.ids[r1]!r} and {self.ids[r2]!r}"
             )
+        q0, q2 = state.tracks[r1].q_end, state.tracks[r2].q_end
+
+        def ranked(meet: tuple[list[Array], Candidate, Array]) -> tuple[int, Array, Candidate, Array]:
+            q1s, cand2, T_obj = meet
+            q1 = min(q1s, key=lambda q: min_steps(q0, q, self.vmax[r1]))
+            arrival = max(min_steps(q0, q1, self.vmax[r1]), min_steps(q2, cand2.q_above, self.vmax[r2]))
+            return arrival, q1, cand2, T_obj
+
         reasons = []
-        for q_h1, cand2, T_obj in meets[:MAX_CANDIDATES]:
+        for q_h1, cand2, T_obj in _spread(sorted(map(ranked, meets), key=lambda m: m[0]), MAX_CANDIDATES):
             try:
                 return self._meet(state, r1, r2, k, rel1, q_h1, cand2, T_obj, index)
             except BudgetSpentError:
@@ -404,33 +415,45 @@ class TaskPlanner:
         query = self._query(r, path[0], track.end, path[-1:], held, rel, ignore, exact=True)
         return path if query.path_free(path, track.end) else None
 
-    def _meeting_candidates(self, r1: int, r2: int, k: int, rel1: Array) -> list[tuple[Array, Candidate, Array]]:
-        """Meeting poses between the two shoulders: R1's configuration, R2's side grasp, the object pose."""
+    def _meeting_candidates(self, r1: int, r2: int, k: int, rel1: Array) -> list[tuple[list[Array], Candidate, Array]]:
+        """Handover poses (:data:`MEETING_REACH`, four turns of the object about z): R1's collision-free
+        configurations there, R2's side grasp, the object pose."""
+        robots = self.scene.robots
+        obj = self.scene.objects[k]
+        R0 = pose_matrix(obj.start)[:3, :3]
+        shoulder2 = pose_matrix(robots[r2].base) @ np.array([0.0, 0.0, SHOULDER_HEIGHT, 1.0])
+        self._reset(self.initial)
+        out: list[tuple[list[Array], Candidate, Array]] = []
+        for point in self._meeting_points(r1, r2):
+            towards2 = shoulder2[:3] - point
+            towards2[2] = 0.0
+            towards2 /= max(float(np.linalg.norm(towards2)), 1e-9)
+            for quarter in range(4):
+                T_obj = np.eye(4)
+                T_obj[:3, :3] = rot_z(quarter * np.pi / 2) @ R0
+                T_obj[:3, 3] = point
+                q1s = [q for q in ik_ee_world(robots[r1], T_obj @ rigid_inverse(rel1))
+                       if self.exact.free(r1, q, 0.0, k, NOT_HELD, False, rel1, alone=True)]
+                if not q1s:
+                    continue
+                for T_ee2 in side_grasps(obj.size, T_obj, towards2, robots[r2].end_effector):
+                    out.extend((q1s, cand, T_obj) for cand in self._ik_pairs(r2, T_ee2, NOT_HELD, k, None))
+        return out
+
+    def _meeting_points(self, r1: int, r2: int) -> list[Array]:
+        """Where two robots may meet: above their shoulders' midpoint and towards the workspace centre."""
         robots = self.scene.robots
         shoulders = [pose_matrix(robots[r].base) @ np.array([0.0, 0.0, SHOULDER_HEIGHT, 1.0]) for r in (r1, r2)]
         mid = 0.5 * (shoulders[0][:3] + shoulders[1][:3])
         mid[2] = max(shoulders[0][2], shoulders[1][2]) + MEETING_RISE
-        obj = self.scene.objects[k]
-        R0 = pose_matrix(obj.start)[:3, :3]
-        towards2 = shoulders[1][:3] - mid
-        towards2[2] = 0.0
-        towards2 /= max(float(np.linalg.norm(towards2)), 1e-9)
-        self._reset(self.initial)
-        out = []
-        for quarter in range(4):
-            T_obj = np.eye(4)
-            T_obj[:3, :3] = rot_z(quarter * np.pi / 2) @ R0
-            T_obj[:3, 3] = mid
-            q1s = [q for q in ik_ee_world(robots[r1], T_obj @ rigid_inverse(rel1))
-                   if self.exact.free(r1, q, 0.0, k, NOT_HELD, False, rel1, alone=True)]
-            if not q1s:
-                continue
-            for T_ee2 in side_grasps(obj.size, T_obj, towards2, robots[r2].end_effector):
-                for cand in self._ik_pairs(r2, T_ee2, held=NOT_HELD, ignore=k, rel=None):
-                    q1 = min(q1s, key=lambda q: min_steps(q, self.homes[r1], self.vmax[r1]))
-                    out.append((q1, cand, T_obj))
-        out.sort(key=lambda m: min_steps(m[1].q_above, self.homes[r2], self.vmax[r2]))
-        return out
+        ws = self.scene.workspace
+        centre = 0.5 * (np.asarray(ws.lo) + np.asarray(ws.hi))
+        points = []
+        for share in MEETING_REACH:
+            p = mid.copy()
+            p[:2] += share * (centre[:2] - mid[:2])
+            points.append(p)
+        return points
 
     # -- placing ---------------------------------------------------------------------------------------
     def _carry_and_place(self, state: PlanState, r: int, k: int, rel: Array, index: int) -> PlanState:
@@ -640,4 +663,19 @@ class TaskPlanner:
         )
         report = validate(self.scene, traj) if self.validate_plans else ValidationReport()
         return PlannedSequence(plan=plan, trajectory=traj, report=report)
+
+
+def _spread(
+    meets: list[tuple[int, Array, Candidate, Array]], n: int
+) -> list[tuple[Array, Candidate, Array]]:
+    """The first ``n`` of ranked handover candidates, each at a different meeting point while there are
+    enough points (what blocks one candidate there usually blocks the others)."""
+    seen: set[bytes] = set()
+    first: list[tuple[Array, Candidate, Array]] = []
+    rest: list[tuple[Array, Candidate, Array]] = []
+    for _, q1, cand, T_obj in meets:
+        point = np.round(T_obj[:3, 3], 6).tobytes()
+        (rest if point in seen else first).append((q1, cand, T_obj))
+        seen.add(point)
+    return (first + rest)[:n]
 

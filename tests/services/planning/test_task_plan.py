@@ -91,6 +91,24 @@ def test_handover_between_two_arms_plans_and_validates() -> None:
     assert not planner.plan(PICK).valid  # the goal is out of the first robot's reach
 
 
+def test_two_arms_side_by_side_hand_over_in_front_of_them() -> None:
+    """On the Husky the arms stand side by side: the box cannot change hands between their shoulders."""
+    from services.planning.registry import get_planner
+    from services.scenes.sampling import sample
+
+    scene = sample("husky", 1001, robots=2, objects=2)
+    setup = get_planner("strrt", scene, 0)
+    planner = TaskPlanner(scene, setup.motion, setup.checker)
+    handover = Task(type="handover", robots=("r0", "r1"), object="b0")
+    outcome = planner.plan(Sequence(tasks=(handover, Task(type="pick", robots=("r0",), object="b1"))))
+    assert outcome.valid, outcome.reason
+    assert planner.last is not None
+    shoulders_x = max(r.base.pos[0] for r in scene.robots)
+    held = planner.last.trajectory.held
+    took = int(np.flatnonzero(held[:, 1] == 0)[0])
+    assert planner.last.trajectory.objects[took, 0, 0] > shoulders_x + 0.1
+
+
 def _crossing_scene():  # type: ignore[no-untyped-def]
     """Two arms facing each other whose boxes swap sides: their straight paths cross."""
     from schemas import ObjectConfig, RobotConfig
