@@ -23,6 +23,9 @@ def evaluate(
     ] = None,
     sequence_budget_s: Annotated[float, typer.Option("--sequence-budget-s", help="limit per planned sequence")] = 5.0,
     seed: Annotated[int, typer.Option(min=0, help="seed of the held-out scenes, candidates and random orders")] = 0,
+    min_valid: Annotated[
+        int, typer.Option(min=0, help="replace a configuration whose first repeat plans fewer candidates validly")
+    ] = 5,
     data: DataOption = None,
 ) -> None:
     """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best."""
@@ -36,7 +39,7 @@ def evaluate(
     started = time.perf_counter()
     try:
         params = EvalParams(family=family, configs=configs, candidates=candidates, repeats=repeats, seed=seed,
-                            sequence_budget_s=sequence_budget_s)
+                            sequence_budget_s=sequence_budget_s, min_valid=min_valid)
         with open_store(settings) as store:
             if model:
                 models = [registry.get(store, v) for v in model]
@@ -57,13 +60,14 @@ def evaluate(
                 def show(done: int, total: int, detail: str) -> None:
                     progress.update(bar, completed=done, total=total, description=detail)
 
-                runs = run(store, params, models, show)
-            summaries = summarise(runs, models)
-            files = eval_report.write(out, params, runs, summaries, training, time.perf_counter() - started)
+                evaluation = run(store, params, models, show)
+            summaries = summarise(evaluation.runs, models)
+            files = eval_report.write(out, params, evaluation, summaries, training, time.perf_counter() - started)
     except Exception as exc:
         handle_errors(exc)
     print_json(json_safe({
         "family": family,
+        "skipped_configurations": len(evaluation.skipped),
         "models": {s.version: {"objective": s.objective, **s.medians()} for s in summaries},
         "goals": eval_report.goals(summaries),
         "files": [str(f) for f in files],

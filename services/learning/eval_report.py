@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from services.dataset.fsutil import write_durable
-from services.learning.evaluation import ORDERS, ConfigurationRun, EvalParams, ModelSummary
+from services.learning.evaluation import ORDERS, ConfigurationRun, EvalParams, Evaluation, ModelSummary
 from services.learning.jsonable import json_safe
 
 GOALS = {"spearman": 0.8, "kendall": 0.6, "speedup": 5.0, "unified_within": 0.10}
@@ -76,9 +76,10 @@ def goals(summaries: list[ModelSummary]) -> dict[str, Any]:
 
 
 def write(
-    out_dir: Path, params: EvalParams, runs: list[ConfigurationRun], summaries: list[ModelSummary],
+    out_dir: Path, params: EvalParams, evaluation: Evaluation, summaries: list[ModelSummary],
     training: dict[str, Any], wall_s: float,
 ) -> list[Path]:
+    runs = evaluation.runs
     files = []
     for i, run in enumerate(runs):
         for s in summaries:
@@ -90,6 +91,7 @@ def write(
         "params": params.__dict__,
         "wall_s": round(wall_s, 1),
         "planning_s": round(sum(r.planning_s for r in runs), 1),
+        "skipped_configurations": [s.__dict__ for s in evaluation.skipped],
         "configurations": [
             {"configuration_id": r.scene.content_hash(), "seed": r.scene.seed, "robots": len(r.scene.robots),
              "objects": len(r.scene.objects), "space_size": r.space_size, "candidates": len(r.candidates),
@@ -121,6 +123,7 @@ def report_md(summary: dict[str, Any]) -> str:
         f"(limit {p['sequence_budget_s']} s per sequence); planning took {summary['planning_s']} s of "
         f"{summary['wall_s']} s wall time.",
         "",
+        *_skipped_md(summary["skipped_configurations"], p["min_valid"]),
         "## Training data",
         "",
     ]
@@ -149,6 +152,17 @@ def report_md(summary: dict[str, Any]) -> str:
               "median over repeats, then over configurations. ρ and τ compare predictions with each candidate's "
               "median planned makespan over repeats (candidates never planned left out).", ""]
     return "\n".join(lines)
+
+
+def _skipped_md(skipped: list[dict[str, Any]], min_valid: int) -> list[str]:
+    if not skipped:
+        return [f"No configuration drawn had fewer than {min_valid} validly planned candidates in its first repeat.",
+                ""]
+    listed = "; ".join(
+        f"seed {s['seed']}: {s['valid']} of {s['candidates']} (space {s['space_size']})" for s in skipped
+    )
+    return [f"{len(skipped)} configurations drawn before these were replaced, because fewer than {min_valid} of "
+            f"their candidates were planned validly in the first repeat: {listed}.", ""]
 
 
 def _f(x: Any) -> str:

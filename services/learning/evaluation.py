@@ -1,11 +1,13 @@
 """The ranking experiment of thesis §3.2.4 on held-out configurations, measured as ranking.
 
 Per configuration (sampled from seeds the training data never used, and checked absent from the index),
-the candidates are drawn once; each repeat plans every candidate once, from scratch (no prefix shared with
-another candidate, a per-sequence time limit), with a motion-planner seed of its own. The predicted,
-original and random orders are then replayed over that repeat's outcomes: each order is the same planner
-run on the same sequences, visited in another order, so the three Makespan–Time curves of a repeat differ
-only by the order (a paired comparison). Random orders are drawn per repeat.
+the candidates are drawn once; a configuration whose first repeat plans fewer than ``min_valid`` of them
+is replaced by the next one drawn (ρ over two or three plans measures nothing) and reported as skipped;
+each repeat plans every candidate once, from scratch (no prefix shared with another candidate, a
+per-sequence time limit), with a motion-planner seed of its own. The predicted, original and random orders
+are then replayed over that repeat's outcomes: each order is the same planner run on the same sequences,
+visited in another order, so the three Makespan–Time curves of a repeat differ only by the order (a paired
+comparison). Random orders are drawn per repeat.
 
 Per configuration and model: Spearman ρ and Kendall τ-b between the predicted makespans and the planned
 ones (the median over repeats of each candidate's valid plans; candidates never planned are left out),
@@ -17,7 +19,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -51,15 +53,21 @@ class EvalParams:
     sequence_budget_s: float = 5.0
     """Time limit of planning one candidate (an attempt over it is aborted and counts its time)."""
     planner: str = DEFAULT_PLANNER
+    min_valid: int = 5
+    """Fewest candidates the first repeat must plan validly for a configuration to count."""
 
     def __post_init__(self) -> None:
-        limits = {"configs": (1, 1000), "candidates": (2, 1000), "repeats": (1, 100)}
+        limits = {"configs": (1, 1000), "candidates": (2, 1000), "repeats": (1, 100), "min_valid": (0, 1000)}
         for name, (lo, hi) in limits.items():
             value = getattr(self, name)
             if not lo <= value <= hi:
                 raise InvalidInputError(f"{name} is {value}; allowed range is [{lo}, {hi}]")
         if not 0.0 < self.sequence_budget_s <= 600.0:
             raise InvalidInputError(f"sequence_budget_s is {self.sequence_budget_s}; allowed range is (0, 600]")
+        if self.min_valid > self.candidates:
+            raise InvalidInputError(
+                f"min_valid is {self.min_valid}; it cannot exceed candidates ({self.candidates})"
+            )
 
 
 @dataclass(frozen=True)
@@ -146,25 +154,34 @@ class ConfigurationRun:
 ProgressFn = Callable[[int, int, str], None]
 
 
-def held_out_scenes(store: DatasetStore, params: EvalParams) -> list[SceneConfig]:
-    """``params.configs`` feasible scenes of the family that the index does not hold."""
-    scenes: list[SceneConfig] = []
-    i = 0
-    tries = 0
-    while len(scenes) < params.configs:
-        tries += 1
-        if tries > params.configs * MAX_SAMPLE_TRIES:
-            raise RetampError(f"could not sample {params.configs} held-out {params.family!r} scenes")
+@dataclass(frozen=True)
+class Skipped:
+    """A held-out configuration left out because too few of its candidates could be planned."""
+
+    seed: int
+    space_size: int
+    candidates: int
+    valid: int
+
+
+@dataclass
+class Evaluation:
+    runs: list[ConfigurationRun]
+    skipped: list[Skipped]
+
+
+def held_out_scenes(store: DatasetStore, params: EvalParams) -> Iterator[SceneConfig]:
+    """Feasible scenes of the family that the index does not hold, in seed order; at most
+    ``configs × MAX_SAMPLE_TRIES`` seeds are tried."""
+    for i in range(params.configs * MAX_SAMPLE_TRIES):
         seed = HELD_OUT_SEED_BASE + params.seed * 10_000 + i
-        i += 1
         try:
             scene = sample(params.family, seed)
         except RetampError:
             continue
         if store.index.existing(ConfigurationRecord, [scene.content_hash()]):
             continue
-        scenes.append(scene)
-    return scenes
+        yield scene
 
 
 def plan_candidates(
@@ -187,39 +204,52 @@ def plan_candidates(
 
 def run(
     store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None
-) -> list[ConfigurationRun]:
+) -> Evaluation:
     """Sample held-out scenes, predict with every model, plan every candidate ``repeats`` times (the
-    planner's kernels compiled first, so no attempt's time includes compiling them)."""
+    planner's kernels compiled first, so no attempt's time includes compiling them); scenes whose first
+    repeat plans fewer than ``min_valid`` candidates are replaced."""
     if not models:
         raise InvalidInputError("no model to evaluate; train one first")
     ranker = Ranker(store)
     ensure_compiled()
-    scenes = held_out_scenes(store, params)
-    drawn = []
-    for c, scene in enumerate(scenes):
-        space = sequence_space(scene, params.planner)
-        drawn.append((space.count(), sample_candidates(space, params.candidates, params.seed + c)))
-    total = params.repeats * sum(len(cands) for _, cands in drawn)
     done = 0
-    runs = []
-    for c, (scene, (space_size, candidates)) in enumerate(zip(scenes, drawn, strict=True)):
-        predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
-        rng = np.random.default_rng([params.seed, c])
-        random_orders = [rng.permutation(len(candidates)) for _ in range(params.repeats)]
-        attempts = []
+    runs: list[ConfigurationRun] = []
+    skipped: list[Skipped] = []
+    for scene in held_out_scenes(store, params):
+        if len(runs) == params.configs:
+            break
+        c = len(runs) + len(skipped)
+        space = sequence_space(scene, params.planner)
+        candidates = sample_candidates(space, params.candidates, params.seed + c)
+        total = done + params.repeats * (len(candidates) + (params.configs - len(runs) - 1) * params.candidates)
+        attempts: list[list[Attempt]] = []
         t0 = time.perf_counter()
         for r in range(params.repeats):
 
-            def step(c: int = c, r: int = r) -> None:
+            def step(r: int = r, total: int = total) -> None:
                 nonlocal done
                 done += 1
                 if progress is not None:
-                    progress(done, total, f"configuration {c + 1}/{len(scenes)}, repeat {r + 1}/{params.repeats}")
+                    progress(done, total, f"configuration {len(runs) + 1}/{params.configs}, repeat "
+                             f"{r + 1}/{params.repeats}" + (f" ({len(skipped)} skipped)" if skipped else ""))
 
             attempts.append(plan_candidates(scene, candidates, r, params, step))
-        runs.append(ConfigurationRun(scene, candidates, space_size, attempts, predictions, random_orders,
-                                     time.perf_counter() - t0))
-    return runs
+            if r == 0 and (valid := sum(a.makespan is not None for a in attempts[0])) < params.min_valid:
+                skipped.append(Skipped(int(scene.seed or 0), space.count(), len(candidates), valid))
+                break
+        else:
+            predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
+            rng = np.random.default_rng([params.seed, c])
+            random_orders = [rng.permutation(len(candidates)) for _ in range(params.repeats)]
+            runs.append(ConfigurationRun(scene, candidates, space.count(), attempts, predictions, random_orders,
+                                         time.perf_counter() - t0))
+    if len(runs) < params.configs:
+        raise RetampError(
+            f"found {len(runs)} of {params.configs} held-out {params.family!r} configurations with at least "
+            f"{params.min_valid} validly planned candidates in {params.configs * MAX_SAMPLE_TRIES} seeds "
+            f"({len(skipped)} had fewer); lower --min-valid or raise --sequence-budget-s"
+        )
+    return Evaluation(runs, skipped)
 
 
 @dataclass

@@ -64,7 +64,8 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     assert runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)]).exit_code == 0
     out = tmp_path / "eval"
     res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--configs", "1", "--candidates", "3",
-                              "--repeats", "1", "--sequence-budget-s", "2", "--out", str(out), "--data", str(data)])
+                              "--repeats", "1", "--sequence-budget-s", "2", "--min-valid", "0", "--out", str(out),
+                              "--data", str(data)])
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     (version,) = summary["models"]
@@ -74,6 +75,22 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     assert summary["training"][version]["plans"] == 4 * 32
     assert "Training data" in (out / "report.md").read_text()
     assert list(out.glob("makespan_config0_*.png"))
+
+
+def test_evaluate_replaces_configurations_with_too_few_valid_plans_and_says_when_none_are_left(
+    tmp_path: Path,
+) -> None:
+    data = _filled(tmp_path)
+    assert runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)]).exit_code == 0
+    common = ["evaluate", "--family", "conveyor", "--configs", "1", "--repeats", "1", "--out", str(tmp_path / "e"),
+              "--data", str(data)]
+    res = runner.invoke(app, [*common, "--candidates", "3", "--min-valid", "4"])
+    assert res.exit_code == 1 and "min_valid is 4; it cannot exceed candidates (3)" in _flat(res.output)
+    res = runner.invoke(app, [*common, "--candidates", "2", "--min-valid", "1", "--sequence-budget-s", "0.001"])
+    assert res.exit_code == 1, res.output
+    assert "found 0 of 1 held-out 'conveyor' configurations with at least 1 validly planned" in _flat(res.output)
+    assert "lower --min-valid" in _flat(res.output) and "Traceback" not in res.output
+    assert not (tmp_path / "e" / "summary.json").exists()
 
 
 def test_the_demo_step_ends_with_a_trained_model_and_one_rank_answer(tmp_path: Path) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import islice
+
 import pytest
 
 from retamp.errors import InvalidInputError
@@ -36,5 +38,6 @@ def test_every_drawn_candidate_is_stored_once_and_a_rerun_adds_nothing(store: Da
 
 def test_training_scenes_are_not_the_evaluation_scenes(store: DatasetStore) -> None:
     params = CandidateDataParams("random", configs=2)
-    held_out = held_out_scenes(store, EvalParams(family="random", configs=2))
+    held_out = list(islice(held_out_scenes(store, EvalParams(family="random", configs=2)), 4))
+    assert held_out
     assert {params.scene_seed(i) for i in range(2)}.isdisjoint(s.seed for s in held_out)
