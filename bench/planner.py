@@ -1,13 +1,14 @@
 """Benchmark of the motion planner: the collision core against MuJoCo, and planning per family.
 
-Prints one JSON object. Collision: batched checks per second of the compiled sphere model and of MuJoCo on
-the same random states of a 4-arm conveyor scene, false negatives (MuJoCo penetration deeper than 1 mm
-called free) and the false-alarm rate. Planning, per family (husky 2×2, conveyor 4×3, random 4×3,
-shelf 2×3), for ST-RRT* and the OMPL baseline: a greedy sequence search with a 10 s budget per scene;
-success = at least one plan that passed MuJoCo validation; medians of the compute time per planned
-sequence (motions, MuJoCo validation and failures included) and per task (the motions of one task that was
-planned, validation excluded). ``--quick`` uses fewer states and scenes (under a minute once compiled);
-``--collision-only`` runs just the collision part.
+Prints one JSON object. Collision: batched checks per second of the compiled sphere model (on every CPU
+the process may use, and on one thread) and of MuJoCo (one thread) on the same random states of a 4-arm
+conveyor scene (the speedup over MuJoCo compares one thread with one thread), false negatives (MuJoCo
+penetration deeper than 1 mm called free) and the false-alarm rate. Planning, per family (husky 2×2,
+conveyor 4×3, random 4×3, shelf 2×3), for ST-RRT* and the OMPL baseline: a greedy sequence search with a
+10 s budget per scene; success = at least one plan that passed MuJoCo validation; medians of the compute
+time per planned sequence (motions, MuJoCo validation and failures included) and per task (the motions of
+one task that was planned, validation excluded). ``--quick`` uses fewer states and scenes (under a minute
+once compiled); ``--collision-only`` runs just the collision part.
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ def collision(states: int) -> dict[str, Any]:
     return {
         "scene": "conveyor 4x3 seed 0",
         "states": report.states,
-        "collision_checks_per_s": round(report.checks_per_s),
+        "collision_checks_per_s": round(report.threaded_checks_per_s),
+        "collision_threads": report.threads,
+        "collision_checks_per_s_one_thread": round(report.checks_per_s),
         "mujoco_checks_per_s": round(report.mujoco_checks_per_s),
         "speedup_vs_mujoco": round(report.checks_per_s / max(report.mujoco_checks_per_s, 1e-9), 1),
         "mujoco_colliding": report.mujoco_colliding,

@@ -5,6 +5,7 @@
 - :mod:`services.collision.kernels` holds the compiled checks: ``check_batch`` (full multi-robot
   states), ``robot_vs_static``, ``robot_vs_robot``, ``held_vs_static``, and for planning against other
   robots' motions ``state_valid`` / ``motion_valid`` with a :class:`~services.collision.kernels.Timeline`;
+- :class:`~services.collision.batch.BatchChecker` splits large batches of full states over threads;
 - :func:`~services.collision.validation.validate` measures it against MuJoCo's exact geometry.
 
 The model is conservative: every MuJoCo penetration deeper than 1 mm is a collision here too.

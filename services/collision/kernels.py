@@ -898,7 +898,7 @@ def held_vs_static(world: World, r: int, q: Array, t: float = 0.0) -> bool:  # p
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def check_batch(world: World, qs_all: Array, t: float = 0.0) -> BoolArray:  # pragma: no cover - compiled
     """``(n,)`` collision flags of full states ``qs_all`` ``(n, R, 6)`` (True = colliding).
 

@@ -10,7 +10,9 @@ EE frame (``ObjectConfig.grasp``); the other objects stay at their start pose.
 
 from __future__ import annotations
 
+import statistics
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import mujoco
@@ -18,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from schemas import SceneConfig
+from services.collision.batch import BatchChecker
 from services.collision.kernels import check_batch
 from services.collision.spheres import TOOL_LINK, robot_bodies
 from services.collision.world import World, build_world
@@ -28,6 +31,7 @@ from services.kinematics.ur5e import JOINT_LIMITS, JOINT_NAMES
 Array = NDArray[np.float64]
 
 PENETRATION_TOLERANCE = 0.001
+TIMING_REPEATS = 3
 
 
 @dataclass(frozen=True)
@@ -46,7 +50,12 @@ class ValidationReport:
     worst_missed_penetration: float
     """Deepest MuJoCo penetration (m) among states ours calls free (0 when none penetrates)."""
     checks_per_s: float
+    """One thread, as a planner's query runs (median of :data:`TIMING_REPEATS` timings)."""
     mujoco_checks_per_s: float
+    """MuJoCo's ``mj_kinematics`` + ``mj_collision`` per state, one thread."""
+    threaded_checks_per_s: float = 0.0
+    """The same batch split over ``threads`` threads (:class:`~services.collision.batch.BatchChecker`)."""
+    threads: int = 1
 
     def as_dict(self) -> dict[str, float | int]:
         return asdict(self)
@@ -159,6 +168,7 @@ def validate(
     world: World | None = None,
     tolerance: float = PENETRATION_TOLERANCE,
     near_home: float = 0.0,
+    threads: int | None = None,
 ) -> ValidationReport:
     """Compare :func:`check_batch` with MuJoCo on ``n`` random full states of ``scene`` (:func:`sample_states`)."""
     if model is None:
@@ -169,9 +179,13 @@ def validate(
         world, _ = build_world(scene, model)
     qs = sample_states(scene, n, np.random.default_rng(seed), near_home=near_home)
     check_batch(world, qs[:2])  # compile outside the timing
-    t0 = time.perf_counter()
     ours = check_batch(world, qs)
-    t_ours = time.perf_counter() - t0
+    t_ours = _median_time(lambda: check_batch(world, qs))
+    with BatchChecker(world, threads) as batch:
+        if not np.array_equal(batch.check(qs), ours):
+            raise AssertionError("threaded batch checks disagree with one thread")
+        t_threads = _median_time(lambda: batch.check(qs))
+        n_threads = batch.threads
     checker = MujocoChecker(scene, model)
     t0 = time.perf_counter()
     deepest = np.array([checker.deepest(q) for q in qs])
@@ -191,4 +205,15 @@ def validate(
         worst_missed_penetration=float(max(0.0, -deepest[missed].min())) if missed.any() else 0.0,
         checks_per_s=n / t_ours if t_ours > 0 else float("inf"),
         mujoco_checks_per_s=n / t_mj if t_mj > 0 else float("inf"),
+        threaded_checks_per_s=n / t_threads if t_threads > 0 else float("inf"),
+        threads=n_threads,
     )
+
+
+def _median_time(fn: Callable[[], object]) -> float:
+    times = []
+    for _ in range(TIMING_REPEATS):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
