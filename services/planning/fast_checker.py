@@ -18,7 +18,7 @@ from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
 from services.collision.kernels import Timeline, empty_timeline, state_valid, with_trajectory
 from services.collision.world import IGNORE, World, build_world, set_box_interval, set_held
-from services.planning.tracks import PlanState
+from services.planning.tracks import PlanState, Track
 from services.scenes.builder import build
 
 Array = NDArray[np.float64]
@@ -37,6 +37,8 @@ class FastChecker:
         self.state: PlanState | None = None
         self.checks = 0
         self._min_link = self.world.box_min_link.copy()
+        self._applied: list[tuple[Track, tuple[Array, ...]] | None] = [None] * len(scene.robots)
+        """Per robot, the track (and its grasps) its timeline rows hold: an unchanged track is not refilled."""
 
     def reset(self, state: PlanState) -> None:
         """Plan against ``state``: every robot's track as the timeline, objects where the events put them."""
@@ -44,16 +46,11 @@ class FastChecker:
         tl = self.timeline
         static = self._static
         for o, track in enumerate(state.tracks):
-            held = track.held
-            on = held >= 0
-            hT = np.tile(np.eye(4), (len(held), 1, 1))
-            hh = np.zeros((len(held), 3))
-            for i in np.flatnonzero(on):
-                k = int(held[i])
-                hT[i] = state.grasp(o, k)
-                hh[i] = self.halves[k]
-            tl = with_trajectory(self.world, tl, o, track.q, on, hT, hh)
-            static = with_trajectory(self.world, static, o, track.q[-1:], on[-1:], hT[-1:], hh[-1:])
+            rels = tuple(rel for r, _, rel in state.grasps if r == o)
+            if not self._same(o, track, rels):
+                tl = with_trajectory(self.world, tl, o, track.q, *self._holdings(state, o, track.held))
+                self._applied[o] = (track, rels)
+            static = with_trajectory(self.world, static, o, track.q[-1:], *self._holdings(state, o, track.held[-1:]))
         self.timeline, self._static = tl, static
         ev = state.events
         for k, oid in enumerate(self.object_ids):
@@ -70,6 +67,23 @@ class FastChecker:
                 set_box_interval(self.world, goal_box, float(ev.placed[k]), math.inf)
             else:
                 self.world.box_on[goal_box] = False
+
+    def _holdings(self, state: PlanState, o: int, held: NDArray[np.int64]) -> tuple[NDArray[np.bool_], Array, Array]:
+        """Per step of robot ``o``: whether it holds an object, its pose in the EE frame, its half extents."""
+        on = held >= 0
+        hT = np.tile(np.eye(4), (len(held), 1, 1))
+        hh = np.zeros((len(held), 3))
+        for i in np.flatnonzero(on):
+            k = int(held[i])
+            hT[i] = state.grasp(o, k)
+            hh[i] = self.halves[k]
+        return on, hT, hh
+
+    def _same(self, o: int, track: Track, rels: tuple[Array, ...]) -> bool:
+        applied = self._applied[o]
+        if applied is None or applied[0] is not track or len(applied[1]) != len(rels):
+            return False
+        return all(a is b for a, b in zip(applied[1], rels, strict=True))
 
     @contextmanager
     def configured(

@@ -15,9 +15,8 @@ from numpy.typing import NDArray
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
 from services.kinematics.frames import ee_world
-from services.kinematics.transforms import matrix_to_pose
 from services.planning.tracks import PlanState
-from services.planning.world_state import ObjectTimeline
+from services.planning.world_state import ObjectTimeline, holders_of, pose7, rest_poses
 from services.scenes.builder import build
 
 Array = NDArray[np.float64]
@@ -62,6 +61,7 @@ class MjChecker:
         )
         self.geom_wall = np.array([m.geom(g).name.startswith("wall/") for g in range(m.ngeom)])
         self.n_robots = n_r
+        self._rest = rest_poses(scene)
         self.state: PlanState | None = None
         self.checks = 0
         self._grid: Array | None = None
@@ -74,7 +74,7 @@ class MjChecker:
         self.state = state
         steps = state.horizon() + 1
         self._grid, self._held = state.joint_grid(steps)
-        self._objects = ObjectTimeline(self.scene, state)
+        self._objects = ObjectTimeline(self.scene, state, self._rest)
 
     def _others_at(self, t: float) -> tuple[Array, NDArray[np.int64], int]:
         assert self._grid is not None and self._held is not None
@@ -115,14 +115,12 @@ class MjChecker:
         held_all[r] = held
         for i, jadr in enumerate(self.robot_qpos):
             d.qpos[jadr] = q_all[i]
+        holders = holders_of(held_all, len(self.object_qpos))
         for k, adr in enumerate(self.object_qpos):
             if k == held and rel is not None:
-                T = ee_world(self.scene.robots[r], q) @ rel
+                d.qpos[adr : adr + 7] = pose7(ee_world(self.scene.robots[r], q) @ rel)
             else:
-                T = self._objects.pose(k, step, q_all, held_all)
-            pos, quat = matrix_to_pose(T)
-            d.qpos[adr : adr + 3] = pos
-            d.qpos[adr + 3 : adr + 7] = quat
+                d.qpos[adr : adr + 7] = self._objects.pose7(k, step, q_all, holders[k])
         mujoco.mj_kinematics(m, d)
         mujoco.mj_collision(m, d)
         n = d.ncon

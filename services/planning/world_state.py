@@ -8,48 +8,71 @@ from numpy.typing import NDArray
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
 from services.kinematics.frames import ee_world, pose_matrix
-from services.kinematics.transforms import matrix_to_pose
+from services.kinematics.transforms import matrix_to_quat
 from services.planning.tracks import PlanState
 
 Array = NDArray[np.float64]
 
 
 class ObjectTimeline:
-    """Object poses over time for a plan state (4×4 world matrices)."""
+    """Object poses over time for a plan state."""
 
-    def __init__(self, scene: SceneConfig, state: PlanState) -> None:
+    def __init__(self, scene: SceneConfig, state: PlanState, rest: RestPoses | None = None) -> None:
         self.scene = scene
         self.state = state
-        self.starts = [pose_matrix(o.start) for o in scene.objects]
-        self.goals = [pose_matrix(o.goal) for o in scene.objects]
         self.robots = list(scene.robots)
+        self._starts7, self._goals7 = rest if rest is not None else rest_poses(scene)
 
-    def resting(self, k: int, t: int) -> Array | None:
-        """The pose of object ``k`` at step ``t`` when no robot holds it, else ``None``."""
+    def pose7(self, k: int, t: int, q_t: Array, holder: int) -> Array:
+        """The pose (x, y, z, qw, qx, qy, qz) of object ``k`` at step ``t``, given all robots' joints ``q_t``
+        (R, 6) and the robot that holds it (-1: none; it rests at its goal once placed, else at its start).
+        Resting poses come from a cache (read-only arrays)."""
+        if holder >= 0:
+            return pose7(ee_world(self.robots[holder], q_t[holder]) @ self.state.grasp(holder, k))
         ev = self.state.events
         if k in ev.placed and t >= ev.placed[k]:
-            return self.goals[k]
-        if k in ev.picked and t >= ev.picked[k]:
-            return None
-        return self.starts[k]
-
-    def pose(self, k: int, t: int, q_t: Array, held_t: NDArray[np.int64]) -> Array:
-        """The pose of object ``k`` at step ``t`` given all robots' joints ``q_t`` (R, 6) and holdings."""
-        holders = np.flatnonzero(held_t == k)
-        if holders.size:
-            r = int(holders[0])
-            return ee_world(self.robots[r], q_t[r]) @ self.state.grasp(r, k)
-        rest = self.resting(k, t)
-        return rest if rest is not None else self.starts[k]
+            return self._goals7[k]
+        return self._starts7[k]
 
     def poses7(self, steps: int, q: Array, held: NDArray[np.int64]) -> Array:
         """(steps, O, 7) object poses (x, y, z, qw, qx, qy, qz) along a joint grid."""
         out = np.empty((steps, len(self.scene.objects), 7))
         for t in range(steps):
+            holders = holders_of(held[t], len(self.scene.objects))
             for k in range(len(self.scene.objects)):
-                pos, quat = matrix_to_pose(self.pose(k, t, q[t], held[t]))
-                out[t, k, :3], out[t, k, 3:] = pos, quat
+                out[t, k] = self.pose7(k, t, q[t], holders[k])
         return out
+
+
+RestPoses = tuple[list[Array], list[Array]]
+
+
+def rest_poses(scene: SceneConfig) -> RestPoses:
+    """Each object's start and goal pose (x, y, z, qw, qx, qy, qz), as read-only arrays."""
+    return [_pose7(pose_matrix(o.start)) for o in scene.objects], [_pose7(pose_matrix(o.goal)) for o in scene.objects]
+
+
+def holders_of(held: NDArray[np.int64], n_objects: int) -> list[int]:
+    """Per object, the first robot whose entry of ``held`` is that object (-1: none)."""
+    out = [-1] * n_objects
+    for r, k in enumerate(held.tolist()):
+        if k >= 0 and out[k] < 0:
+            out[k] = r
+    return out
+
+
+def pose7(T: Array) -> Array:
+    """(x, y, z, qw, qx, qy, qz) of a 4×4 pose computed here (trusted: no validation of its entries)."""
+    out = np.empty(7)
+    out[:3] = T[:3, 3]
+    out[3:] = matrix_to_quat(T[:3, :3])
+    return out
+
+
+def _pose7(T: Array) -> Array:
+    out = pose7(T)
+    out.flags.writeable = False
+    return out
 
 
 def ee_poses7(scene: SceneConfig, q: Array) -> Array:
@@ -58,8 +81,7 @@ def ee_poses7(scene: SceneConfig, q: Array) -> Array:
     out = np.empty((T, R, 7))
     for r, robot in enumerate(scene.robots):
         for t in range(T):
-            pos, quat = matrix_to_pose(ee_world(robot, q[t, r]))
-            out[t, r, :3], out[t, r, 3:] = pos, quat
+            out[t, r] = pose7(ee_world(robot, q[t, r]))
     return out
 
 
