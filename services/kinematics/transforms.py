@@ -154,6 +154,15 @@ def matrix_to_pose(T: ArrayLike) -> tuple[Array, Array]:
     return M[:3, 3].copy(), matrix_to_quat(M[:3, :3])
 
 
+def matrix_to_pose7(T: Array) -> Array:
+    """``(x, y, z, qw, qx, qy, qz)`` of a 4×4 pose, without :func:`as_pose_matrix`'s checks: for matrices
+    this code computed (the per-state hot paths of planning and validation)."""
+    out = np.empty(7)
+    out[:3] = T[:3, 3]
+    out[3:] = matrix_to_quat(T[:3, :3])
+    return out
+
+
 def rigid_inverse(T: ArrayLike) -> Array:
     """Inverse of a rigid 4×4 pose: ``[Rᵀ, -Rᵀp]`` (exact for orthonormal R, no general inversion)."""
     M = np.asarray(T, dtype=np.float64)

@@ -15,8 +15,9 @@ from numpy.typing import NDArray
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
 from services.kinematics.frames import ee_world
+from services.kinematics.transforms import matrix_to_pose7
 from services.planning.tracks import PlanState
-from services.planning.world_state import ObjectTimeline, holders_of, pose7, rest_poses
+from services.planning.world_state import ObjectTimeline, holders_of, rest_poses
 from services.scenes.builder import build
 
 Array = NDArray[np.float64]
@@ -118,7 +119,7 @@ class MjChecker:
         holders = holders_of(held_all, len(self.object_qpos))
         for k, adr in enumerate(self.object_qpos):
             if k == held and rel is not None:
-                d.qpos[adr : adr + 7] = pose7(ee_world(self.scene.robots[r], q) @ rel)
+                d.qpos[adr : adr + 7] = matrix_to_pose7(ee_world(self.scene.robots[r], q) @ rel)
             else:
                 d.qpos[adr : adr + 7] = self._objects.pose7(k, step, q_all, holders[k])
         mujoco.mj_kinematics(m, d)

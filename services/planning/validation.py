@@ -17,7 +17,7 @@ import numpy as np
 from schemas import RobotConfig, SceneConfig
 from schemas.trajectory import NOT_HELD, Trajectory
 from services.kinematics.frames import ee_world
-from services.kinematics.transforms import matrix_to_pose, pose_to_matrix, quat_to_matrix, rigid_inverse
+from services.kinematics.transforms import matrix_to_pose7, pose_to_matrix, quat_to_matrix, rigid_inverse
 from services.scenes.builder import build
 
 PENETRATION_TOL = 1e-3
@@ -110,6 +110,9 @@ def validate(
     # the pose of each held object relative to its holder's EE, per grid step
     mounts = list(scene.robots)
     T = traj.steps
+    # whether each object's recorded pose changes from step t to t + 1 (np.allclose, for all steps at once)
+    moved = np.zeros((T, traj.objects.shape[1]), dtype=bool)
+    moved[:-1] = ~np.isclose(traj.objects[1:], traj.objects[:-1]).all(axis=2)
     for t in range(T):
         nxt = min(t + 1, T - 1)
         fracs = [0.0] if t == T - 1 else [k / substeps for k in range(substeps)]
@@ -122,7 +125,7 @@ def validate(
                 grasps[(r, k)] = rigid_inverse(T_ee) @ T_obj
         for f in fracs:
             q = (1.0 - f) * traj.q[t] + f * traj.q[nxt]
-            _set_state(data, idx, q, traj, t, nxt, f, grasps, mounts)
+            _set_state(data, idx, q, traj, t, nxt, f, grasps, mounts, moved[t])
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
             report.states_checked += 1
@@ -142,6 +145,7 @@ def _set_state(
     f: float,
     grasps: dict[tuple[int, int], np.ndarray],
     robots: list[RobotConfig],
+    moved: np.ndarray,
 ) -> None:
     for i, jadr in enumerate(idx.robot_qpos):
         data.qpos[jadr] = q[i]
@@ -149,14 +153,9 @@ def _set_state(
     for k, adr in enumerate(idx.object_qpos):
         if k in held_now:
             holder = held_now[k]
-            T_obj = ee_world(robots[holder], q[holder]) @ grasps[(holder, k)]
-            pos, quat = matrix_to_pose(T_obj)
+            data.qpos[adr : adr + 7] = matrix_to_pose7(ee_world(robots[holder], q[holder]) @ grasps[(holder, k)])
         else:
-            pos, quat = traj.objects[t, k, :3], traj.objects[t, k, 3:]
-            if f > 0.0 and not np.allclose(traj.objects[nxt, k], traj.objects[t, k]):
-                pos, quat = traj.objects[nxt, k, :3], traj.objects[nxt, k, 3:]
-        data.qpos[adr : adr + 3] = pos
-        data.qpos[adr + 3 : adr + 7] = quat
+            data.qpos[adr : adr + 7] = traj.objects[nxt if f > 0.0 and moved[k] else t, k]
     data.qvel[:] = 0.0
 
 

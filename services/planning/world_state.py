@@ -8,7 +8,7 @@ from numpy.typing import NDArray
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
 from services.kinematics.frames import ee_world, pose_matrix
-from services.kinematics.transforms import matrix_to_quat
+from services.kinematics.transforms import matrix_to_pose7
 from services.planning.tracks import PlanState
 
 Array = NDArray[np.float64]
@@ -28,7 +28,7 @@ class ObjectTimeline:
         (R, 6) and the robot that holds it (-1: none; it rests at its goal once placed, else at its start).
         Resting poses come from a cache (read-only arrays)."""
         if holder >= 0:
-            return pose7(ee_world(self.robots[holder], q_t[holder]) @ self.state.grasp(holder, k))
+            return matrix_to_pose7(ee_world(self.robots[holder], q_t[holder]) @ self.state.grasp(holder, k))
         ev = self.state.events
         if k in ev.placed and t >= ev.placed[k]:
             return self._goals7[k]
@@ -61,16 +61,8 @@ def holders_of(held: NDArray[np.int64], n_objects: int) -> list[int]:
     return out
 
 
-def pose7(T: Array) -> Array:
-    """(x, y, z, qw, qx, qy, qz) of a 4×4 pose computed here (trusted: no validation of its entries)."""
-    out = np.empty(7)
-    out[:3] = T[:3, 3]
-    out[3:] = matrix_to_quat(T[:3, :3])
-    return out
-
-
 def _pose7(T: Array) -> Array:
-    out = pose7(T)
+    out = matrix_to_pose7(T)
     out.flags.writeable = False
     return out
 
@@ -81,7 +73,7 @@ def ee_poses7(scene: SceneConfig, q: Array) -> Array:
     out = np.empty((T, R, 7))
     for r, robot in enumerate(scene.robots):
         for t in range(T):
-            out[t, r] = pose7(ee_world(robot, q[t, r]))
+            out[t, r] = matrix_to_pose7(ee_world(robot, q[t, r]))
     return out
 
 
