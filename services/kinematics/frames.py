@@ -31,7 +31,7 @@ from services.kinematics.transforms import (
     rigid_inverse,
     translation,
 )
-from services.kinematics.ur5e import fk, ik
+from services.kinematics.ur5e import fk, fk_batch, ik
 
 Array = NDArray[np.float64]
 
@@ -88,6 +88,12 @@ def ee_in_mount(q: ArrayLike, end_effector: str) -> Array:
 def ee_world(robot: RobotConfig, q: ArrayLike) -> Array:
     """World pose of the robot's EE frame at joint vector ``q``."""
     return _pose_matrix(robot.base.pos, robot.base.quat) @ ee_in_mount(q, robot.end_effector)
+
+
+def ee_world_batch(robot: RobotConfig, qs: ArrayLike) -> Array:
+    """``(n, 4, 4)`` world poses of the robot's EE frame per row of ``qs`` ``(n, 6)`` (one compiled FK)."""
+    q = np.ascontiguousarray(qs, dtype=np.float64).reshape(-1, 6)
+    return _pose_matrix(robot.base.pos, robot.base.quat) @ fk_batch(q) @ _ee_in_flange(robot.end_effector)
 
 
 def ik_ee_world(robot: RobotConfig, T_world_ee: ArrayLike) -> Array:

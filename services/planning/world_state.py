@@ -7,7 +7,7 @@ from numpy.typing import NDArray
 
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
-from services.kinematics.frames import ee_world, pose_matrix
+from services.kinematics.frames import ee_world, ee_world_batch, pose_matrix
 from services.kinematics.transforms import matrix_to_pose7
 from services.planning.tracks import PlanState
 
@@ -72,8 +72,8 @@ def ee_poses7(scene: SceneConfig, q: Array) -> Array:
     T, R = q.shape[:2]
     out = np.empty((T, R, 7))
     for r, robot in enumerate(scene.robots):
-        for t in range(T):
-            out[t, r] = matrix_to_pose7(ee_world(robot, q[t, r]))
+        for t, E in enumerate(ee_world_batch(robot, q[:, r])):
+            out[t, r] = matrix_to_pose7(E)
     return out
 
 

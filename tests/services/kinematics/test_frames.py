@@ -137,3 +137,11 @@ def test_schema_pose_conversions() -> None:
     back = frames.matrix_pose(frames.pose_matrix(pose))
     np.testing.assert_allclose(back.pos, pose.pos, atol=1e-15)
     np.testing.assert_allclose(back.quat, pose.quat, atol=1e-15)
+
+
+def test_batched_ee_poses_are_the_single_ones() -> None:
+    robot = RobotConfig(id="r", base=Pose(pos=(0.3, -0.2, 0.1), quat=(0.9, 0.0, 0.0, 0.436)), end_effector="gripper")
+    qs = np.random.default_rng(3).uniform(-3.0, 3.0, size=(40, 6))
+    batch = frames.ee_world_batch(robot, qs)
+    assert batch.shape == (40, 4, 4)
+    assert np.allclose(batch, [frames.ee_world(robot, q) for q in qs], atol=1e-12)

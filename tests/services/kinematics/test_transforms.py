@@ -89,3 +89,11 @@ def test_bad_input_is_refused() -> None:
         tf.pose_to_matrix((0.0, math.nan, 0.0))
     with pytest.raises(InvalidInputError):
         tf.as_pose_matrix(np.eye(3))
+
+
+def test_pose7_of_a_matrix_is_its_position_and_quaternion() -> None:
+    from services.kinematics.transforms import matrix_to_pose, matrix_to_pose7, pose_to_matrix
+
+    T = pose_to_matrix((0.1, -0.4, 0.7), (0.3, -0.5, 0.6, 0.2))
+    pos, quat = matrix_to_pose(T)
+    assert np.array_equal(matrix_to_pose7(T), np.concatenate([pos, quat]))
