@@ -42,13 +42,10 @@ class BatchChecker:
         self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="collision") if self.threads > 1 else None
 
     def sync(self) -> None:
-        """Copy the first world's current arrays into the other threads' worlds."""
-        first = self.worlds[0]
-        for i in range(1, len(self.worlds)):
-            if any(not isinstance(a, np.ndarray) and a != b for a, b in zip(first, self.worlds[i], strict=True)):
-                self.worlds[i] = _copy(first)
-                continue
-            for dst, src in zip(self.worlds[i], first, strict=True):
+        """Copy the first world's current arrays into the other threads' worlds (its scalar fields cannot
+        change: a world is a tuple)."""
+        for world in self.worlds[1:]:
+            for dst, src in zip(world, self.worlds[0], strict=True):
                 if isinstance(src, np.ndarray):
                     np.copyto(cast(np.ndarray, dst), src)
 

@@ -328,9 +328,8 @@ class TaskPlanner:
 
         def ranked(meet: tuple[list[Array], Candidate, Array]) -> tuple[int, Array, Candidate, Array]:
             q1s, cand2, T_obj = meet
-            q1 = min(q1s, key=lambda q: min_steps(q0, q, self.vmax[r1]))
-            arrival = max(min_steps(q0, q1, self.vmax[r1]), min_steps(q2, cand2.q_above, self.vmax[r2]))
-            return arrival, q1, cand2, T_obj
+            steps1, q1 = min(((min_steps(q0, q, self.vmax[r1]), q) for q in q1s), key=lambda sq: sq[0])
+            return max(steps1, min_steps(q2, cand2.q_above, self.vmax[r2])), q1, cand2, T_obj
 
         reasons = []
         for q_h1, cand2, T_obj in _spread(sorted(map(ranked, meets), key=lambda m: m[0]), MAX_CANDIDATES):
@@ -421,11 +420,11 @@ class TaskPlanner:
         robots = self.scene.robots
         obj = self.scene.objects[k]
         R0 = pose_matrix(obj.start)[:3, :3]
-        shoulder2 = pose_matrix(robots[r2].base) @ np.array([0.0, 0.0, SHOULDER_HEIGHT, 1.0])
+        shoulder2 = self._shoulder(r2)
         self._reset(self.initial)
         out: list[tuple[list[Array], Candidate, Array]] = []
         for point in self._meeting_points(r1, r2):
-            towards2 = shoulder2[:3] - point
+            towards2 = shoulder2 - point
             towards2[2] = 0.0
             towards2 /= max(float(np.linalg.norm(towards2)), 1e-9)
             for quarter in range(4):
@@ -442,10 +441,9 @@ class TaskPlanner:
 
     def _meeting_points(self, r1: int, r2: int) -> list[Array]:
         """Where two robots may meet: above their shoulders' midpoint and towards the workspace centre."""
-        robots = self.scene.robots
-        shoulders = [pose_matrix(robots[r].base) @ np.array([0.0, 0.0, SHOULDER_HEIGHT, 1.0]) for r in (r1, r2)]
-        mid = 0.5 * (shoulders[0][:3] + shoulders[1][:3])
-        mid[2] = max(shoulders[0][2], shoulders[1][2]) + MEETING_RISE
+        s1, s2 = self._shoulder(r1), self._shoulder(r2)
+        mid = 0.5 * (s1 + s2)
+        mid[2] = max(s1[2], s2[2]) + MEETING_RISE
         ws = self.scene.workspace
         centre = 0.5 * (np.asarray(ws.lo) + np.asarray(ws.hi))
         points = []
@@ -454,6 +452,10 @@ class TaskPlanner:
             p[:2] += share * (centre[:2] - mid[:2])
             points.append(p)
         return points
+
+    def _shoulder(self, r: int) -> Array:
+        """World position of robot r's shoulder axis point."""
+        return (pose_matrix(self.scene.robots[r].base) @ np.array([0.0, 0.0, SHOULDER_HEIGHT, 1.0]))[:3]
 
     # -- placing ---------------------------------------------------------------------------------------
     def _carry_and_place(self, state: PlanState, r: int, k: int, rel: Array, index: int) -> PlanState:
