@@ -1102,6 +1102,18 @@ def motion_valid(
 
 
 @njit(cache=True)
+def path_valid(world: World, r: int, path: Array, t0: float, timeline: Timeline) -> bool:  # pragma: no cover
+    """Whether robot ``r`` following the grid path ``path`` ``(n, 6)`` from step ``t0`` is free: its first state,
+    then each step's motion (:func:`motion_valid`); one call from Python for the whole path."""
+    if not state_valid(world, r, path[0], t0, timeline):
+        return False
+    for i in range(path.shape[0] - 1):
+        if not motion_valid(world, r, path[i], t0 + i, path[i + 1], t0 + i + 1, timeline):
+            return False
+    return True
+
+
+@njit(cache=True)
 def _fill_step(world: World, tl: Timeline, o: int, k: int) -> None:  # pragma: no cover - compiled
     """Bound of robot ``o`` at step ``k`` and its displacement bounds from step ``k`` to ``k + 1``."""
     sph = robot_spheres(world, o, tl.q[o, k])

@@ -31,7 +31,7 @@ from services.kinematics.transforms import (
     rigid_inverse,
     translation,
 )
-from services.kinematics.ur5e import fk, fk_batch, ik
+from services.kinematics.ur5e import fk, fk_batch, ik_solutions
 
 Array = NDArray[np.float64]
 
@@ -102,9 +102,18 @@ def ik_ee_world(robot: RobotConfig, T_world_ee: ArrayLike) -> Array:
     Same conventions as :func:`services.kinematics.ur5e.ik`; an unreachable pose gives ``(0, 6)``.
     """
     T = as_pose_matrix(T_world_ee, "EE target")
-    mount = _pose_matrix(robot.base.pos, robot.base.quat)
-    T_mount_flange = rigid_inverse(mount) @ T @ rigid_inverse(_ee_in_flange(robot.end_effector))
-    return ik(T_mount_flange)
+    T_mount_flange = _mount_inverse(robot.base.pos, robot.base.quat) @ T @ _flange_in_ee(robot.end_effector)
+    return ik_solutions(T_mount_flange)
+
+
+@lru_cache(maxsize=4096)
+def _mount_inverse(pos: tuple[float, float, float], quat: tuple[float, float, float, float]) -> Array:
+    return rigid_inverse(_pose_matrix(pos, quat))
+
+
+@cache
+def _flange_in_ee(end_effector: str) -> Array:
+    return rigid_inverse(_ee_in_flange(end_effector))
 
 
 def object_in_ee(T_world_ee: ArrayLike, T_world_obj: ArrayLike) -> Array:

@@ -374,8 +374,12 @@ def ik(T_mount_flange: ArrayLike) -> Array:
     one representative per shoulder and elbow branch is returned (q6 = 0 when the arm reaches that way).
     Use :func:`wrapped_variants` for the ±2π equivalents.
     """
-    T = as_pose_matrix(T_mount_flange, "flange target")
-    return _ik_solutions(T, _BASE_IN_MOUNT_INV @ T)
+    return ik_solutions(as_pose_matrix(T_mount_flange, "flange target"))
+
+
+def ik_solutions(T_mount_flange: Array) -> Array:
+    """:func:`ik` of a pose already known to be a finite float 4×4 array (not checked again)."""
+    return _ik_solutions(T_mount_flange, _BASE_IN_MOUNT_INV @ T_mount_flange)
 
 
 def wrapped_variants(solutions: ArrayLike) -> Array:

@@ -41,7 +41,10 @@ class FastChecker:
         """Per robot, the track (and its grasps) its timeline rows hold: an unchanged track is not refilled."""
 
     def reset(self, state: PlanState) -> None:
-        """Plan against ``state``: every robot's track as the timeline, objects where the events put them."""
+        """Plan against ``state``: every robot's track as the timeline, objects where the events put them (a plan
+        state is immutable: the one already set needs nothing)."""
+        if state is self.state:
+            return
         self.state = state
         tl = self.timeline
         static = self._static

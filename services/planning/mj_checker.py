@@ -14,11 +14,9 @@ from numpy.typing import NDArray
 
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
-from services.kinematics.frames import ee_world
-from services.kinematics.transforms import matrix_to_pose7
 from services.planning.tracks import PlanState
 from services.planning.world_state import ObjectTimeline, holders_of, rest_poses
-from services.scenes.builder import build
+from services.scenes.builder import build, ee_site
 
 Array = NDArray[np.float64]
 CLEARANCE = 0.002
@@ -39,6 +37,7 @@ class MjChecker:
         self.robot_qpos = [
             np.array([int(m.jnt_qposadr[m.joint(f"{r.id}/{j}_joint").id]) for j in _JOINTS]) for r in scene.robots
         ]
+        self.ee_site = [m.site(ee_site(r.id)).id for r in scene.robots]
         self.object_qpos = [int(m.jnt_qposadr[m.joint(f"object/{o.id}/free").id]) for o in scene.objects]
         n_r = len(scene.robots)
         body_robot = np.full(m.nbody, -1)
@@ -61,6 +60,11 @@ class MjChecker:
             [m.geom(g).name == "floor" or m.geom(g).name.startswith("obstacle/") for g in range(m.ngeom)]
         )
         self.geom_wall = np.array([m.geom(g).name.startswith("wall/") for g in range(m.ngeom)])
+        self._contype = m.geom_contype.copy()
+        self._filtered = bool(np.array_equal(m.geom_contype, m.geom_conaffinity))
+        """With symmetric collision bitmasks a pair collides iff its contypes share a bit; clearing the contype
+        of every geom outside a query's own keeps exactly the pairs that involve one of its own."""
+        self._own_contype: dict[tuple[int, int], NDArray[np.int32]] = {}
         self.n_robots = n_r
         self._rest = rest_poses(scene)
         self.state: PlanState | None = None
@@ -71,7 +75,10 @@ class MjChecker:
         self._step = 0
 
     def reset(self, state: PlanState) -> None:
-        """Plan against ``state``: the tracks of every robot and the object events so far."""
+        """Plan against ``state``: the tracks of every robot and the object events so far (a plan state is
+        immutable: the one already set needs nothing)."""
+        if state is self.state:
+            return
         self.state = state
         steps = state.horizon() + 1
         self._grid, self._held = state.joint_grid(steps)
@@ -105,7 +112,7 @@ class MjChecker:
         before timing them); idle robots stay obstacles at their pose;
         ``alone``: ignore every other robot and what it carries (static obstacles and resting objects only).
         """
-        assert self._objects is not None
+        assert self._objects is not None and self.state is not None
         self.checks += 1
         m, d = self.model, self.data
         q_all, held_all, step = self._others_at(t)
@@ -117,11 +124,20 @@ class MjChecker:
         for i, jadr in enumerate(self.robot_qpos):
             d.qpos[jadr] = q_all[i]
         holders = holders_of(held_all, len(self.object_qpos))
+        carried = []
         for k, adr in enumerate(self.object_qpos):
             if k == held and rel is not None:
-                d.qpos[adr : adr + 7] = matrix_to_pose7(ee_world(self.scene.robots[r], q) @ rel)
+                carried.append((adr, r, rel))
+            elif holders[k] >= 0:
+                carried.append((adr, holders[k], self.state.grasp(holders[k], k)))
             else:
-                d.qpos[adr : adr + 7] = self._objects.pose7(k, step, q_all, holders[k])
+                d.qpos[adr : adr + 7] = self._objects.rest_pose7(k, step)
+        if carried:  # the robots' kinematics place their EE sites; the objects they carry follow them
+            mujoco.mj_kinematics(m, d)
+            for adr, holder, T_ee_obj in carried:
+                self._put_carried(adr, holder, T_ee_obj)
+        if self._filtered:
+            m.geom_contype[:] = self._query_contype(r, held)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_collision(m, d)
         n = d.ncon
@@ -144,6 +160,27 @@ class MjChecker:
                 continue
             return False
         return True
+
+    def _put_carried(self, adr: int, holder: int, T_ee_obj: Array) -> None:
+        """Set a carried object's free joint from its holder's EE site (computed by ``mj_kinematics``)."""
+        d = self.data
+        site = self.ee_site[holder]
+        R = d.site_xmat[site].reshape(3, 3)
+        d.qpos[adr : adr + 3] = d.site_xpos[site] + R @ T_ee_obj[:3, 3]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, (R @ T_ee_obj[:3, :3]).ravel())
+        d.qpos[adr + 3 : adr + 7] = quat
+
+    def _query_contype(self, r: int, held: int) -> NDArray[np.int32]:
+        """The contypes that let MuJoCo collide only pairs with a geom of robot ``r`` or of the object it holds:
+        contacts between other geoms (a resting box on its table) are never asked about."""
+        key = (r, held)
+        if key not in self._own_contype:
+            own = self.geom_robot == r
+            if held >= 0:
+                own |= self.geom_object == held
+            self._own_contype[key] = np.where(own, self._contype, 0).astype(self._contype.dtype)
+        return self._own_contype[key]
 
     def _other_robot_side(self, r: int, held_all: NDArray[np.int64], g1: int, g2: int) -> bool:
         carried = {int(k) for i, k in enumerate(held_all) if i != r and k >= 0}

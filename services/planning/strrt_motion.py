@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from services.collision.kernels import Timeline, motion_valid, state_valid
+from services.collision.kernels import Timeline, motion_valid, path_valid, state_valid
 from services.collision.world import World
 from services.kinematics.ur5e import JOINT_LIMITS
 from services.planning.fast_checker import FastChecker
@@ -70,11 +70,5 @@ def _straight_at_full_speed(query: MotionQuery, world: World, timeline: Timeline
     q0, t0 = query.q_start, int(query.t_start)
     order = np.argsort([float(np.max(np.abs(g - q0) / query.vmax)) for g in query.goals])
     goal = query.goals[int(order[0])]
-    path = densify(np.array([q0, goal]), query.vmax)
-    if not state_valid(world, query.r, np.ascontiguousarray(q0), float(t0), timeline):
-        return None
-    for i in range(path.shape[0] - 1):
-        a, b = np.ascontiguousarray(path[i]), np.ascontiguousarray(path[i + 1])
-        if not motion_valid(world, query.r, a, float(t0 + i), b, float(t0 + i + 1), timeline):
-            return None
-    return path
+    path = np.ascontiguousarray(densify(np.array([q0, goal]), query.vmax))
+    return path if path_valid(world, query.r, path, float(t0), timeline) else None

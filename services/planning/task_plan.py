@@ -12,6 +12,7 @@ the state after that common prefix (re-planning only from the first changed task
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Iterable
@@ -262,18 +263,16 @@ class TaskPlanner:
         grasps = self.candidates(r, k, "start")
         if not grasps:
             raise TaskPlanningError(f"task {index}: robot {rid!r} has no collision-free grasp of {oid!r}")
-        if placeable:
-            grasps = [
-                c for c in grasps if self._lift_clear(r, k, c) and self._place_candidates(r, k, self._grasp_rel(c, k))
-            ]
-            if not grasps:
-                raise TaskPlanningError(
-                    f"task {index}: robot {rid!r} has no grasp of {oid!r} with which it can also place it"
-                )
-        reasons = []
         q0 = track.q_end
         self._reset(state)
-        for cand in self._ranked(r, grasps, q0, track.end, NOT_HELD, None):
+        keep = self._placeable(r, k) if placeable else None
+        ranked = self._ranked(r, grasps, q0, track.end, NOT_HELD, None, keep=keep)
+        if not ranked:
+            raise TaskPlanningError(
+                f"task {index}: robot {rid!r} has no grasp of {oid!r} with which it can also place it"
+            )
+        reasons = []
+        for cand in ranked:
             try:
                 after_grasp, rel = self._reach_and_grasp(state, r, k, cand, index)
                 return then(after_grasp, rel)
@@ -510,16 +509,30 @@ class TaskPlanner:
 
     # -- helpers ---------------------------------------------------------------------------------------
     def _ranked(
-        self, r: int, cands: list[Candidate], q0: Array, t0: int, held: int, rel: Array | None
+        self, r: int, cands: list[Candidate], q0: Array, t0: int, held: int, rel: Array | None,
+        keep: Callable[[Candidate], bool] | None = None,
     ) -> list[Candidate]:
-        """The :data:`MAX_CANDIDATES` most promising candidates: those whose approach pose is not blocked by a
-        robot standing still first, then the nearest."""
+        """The :data:`MAX_CANDIDATES` most promising candidates that pass ``keep``: those whose approach pose is
+        not blocked by a robot standing still first, then the nearest. ``keep`` is asked in rank order and only
+        until enough have passed (it may be costly)."""
 
         def key(c: Candidate) -> tuple[bool, int]:
             blocked = not self.exact.free(r, c.q_above, float(t0), held, NOT_HELD, False, rel, static_only=True)
             return blocked, min_steps(q0, c.q_above, self.vmax[r])
 
-        return sorted(cands, key=key)[:MAX_CANDIDATES]
+        ordered = sorted(cands, key=key)
+        if keep is None:
+            return ordered[:MAX_CANDIDATES]
+        return list(itertools.islice(filter(keep, ordered), MAX_CANDIDATES))
+
+    def _placeable(self, r: int, k: int) -> Callable[[Candidate], bool]:
+        """Whether robot r, grasping object k with a candidate, can lift it clear and also set it down at its goal
+        (both questions reset the checkers to the initial state)."""
+
+        def keep(c: Candidate) -> bool:
+            return self._lift_clear(r, k, c) and bool(self._place_candidates(r, k, self._grasp_rel(c, k)))
+
+        return keep
 
     def _grasp_rel(self, cand: Candidate, k: int) -> Array:
         """The pose of object k in the EE frame when grasped at its start with ``cand``."""

@@ -29,6 +29,11 @@ class ObjectTimeline:
         Resting poses come from a cache (read-only arrays)."""
         if holder >= 0:
             return matrix_to_pose7(ee_world(self.robots[holder], q_t[holder]) @ self.state.grasp(holder, k))
+        return self.rest_pose7(k, t)
+
+    def rest_pose7(self, k: int, t: int) -> Array:
+        """The pose of object ``k`` at step ``t`` when no robot holds it: at its goal once placed, else at its
+        start (a read-only array from the cache)."""
         ev = self.state.events
         if k in ev.placed and t >= ev.placed[k]:
             return self._goals7[k]

@@ -114,3 +114,22 @@ def test_motion_valid_against_a_moving_robot() -> None:
     assert kn.state_valid(world, 0, qa, 0.0, tl) and kn.state_valid(world, 0, qa, 2.0, tl)
     assert not kn.motion_valid(world, 0, qa, 0.0, qa, 2.0, tl)  # waiting through step 1
     assert kn.motion_substeps(world, 0, qa, 0.0, qa, 2.0, tl) > 2
+
+
+def test_path_valid_is_the_first_state_and_every_step() -> None:
+    world, _ = build_world(facing_arms())
+    qa, qb_hit = _reaching(world)
+    q_far = np.array([np.pi, -np.pi / 2, 0.3, -np.pi / 2, -np.pi / 2, 0.0])
+    b_path = np.concatenate([np.tile(q_far, (6, 1)), np.tile(qb_hit, (4, 1))])  # b arrives at step 6
+    tl = kn.with_trajectory(world, kn.empty_timeline(world), 1, b_path)
+    rng = np.random.default_rng(3)
+    seen = set()
+    for _ in range(60):
+        path = np.ascontiguousarray(qa + np.cumsum(rng.normal(0.0, 0.01, (3, 6)), axis=0))
+        t0 = float(rng.integers(0, 6))
+        expect = kn.state_valid(world, 0, path[0], t0, tl) and all(
+            kn.motion_valid(world, 0, path[i], t0 + i, path[i + 1], t0 + i + 1, tl) for i in range(2)
+        )
+        assert kn.path_valid(world, 0, path, t0, tl) == expect
+        seen.add(expect)
+    assert seen == {True, False}
