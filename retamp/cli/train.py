@@ -25,6 +25,9 @@ def train(
     ] = True,
     derived: Annotated[bool, typer.Option(help="add the derived load and travel columns to eq. 3.2's")] = True,
     seed: Annotated[int, typer.Option(min=0, help="seed of the split, the initial weights and the batches")] = 0,
+    members: Annotated[
+        int, typer.Option(min=1, max=16, help="networks trained from seeds seed, seed+1, … whose mean ranks")
+    ] = 1,
     activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
     data: DataOption = None,
 ) -> None:
@@ -39,7 +42,7 @@ def train(
     try:
         check_scope(scope)
         params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
-                             weight_decay=weight_decay, early_stop=early_stop, with_derived=derived)
+                             weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members)
         with open_store(settings) as store, Progress(
             TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
             TimeElapsedColumn(), console=err_console, transient=True,

@@ -31,6 +31,10 @@ PANELS = (
     ("test", "mse", "(f) Loss/test (MSE)"),
 )
 
+MEMBER_COLOURS = (("tab:green", "darkgreen"), ("tab:blue", "navy"), ("tab:orange", "saddlebrown"),
+                  ("tab:purple", "indigo"), ("tab:red", "darkred"), ("tab:gray", "black"))
+"""(raw, smoothed) colours of ensemble members, in turn."""
+
 
 def smooth(values: Sequence[float], weight: float = SMOOTHING) -> list[float]:
     out: list[float] = []
@@ -52,14 +56,20 @@ def log_csv(log: Sequence[StepLog]) -> bytes:
 
 
 def loss_figure(log: Sequence[StepLog], title: str, path: Path) -> Path:
-    """Six panels: train MSE, train eq. 3.7 and 3.8, test eq. 3.7 and 3.8, test MSE; raw light, smoothed dark."""
+    """Six panels: train MSE, train eq. 3.7 and 3.8, test eq. 3.7 and 3.8, test MSE; raw light, smoothed dark;
+    one colour per member of an ensemble."""
     fig, axes = plt.subplots(2, 3, figsize=(14, 7))
+    members = sorted({r.member for r in log})
     for ax, (split, key, label) in zip(axes.flat, PANELS, strict=True):
-        rows = [r for r in log if r.split == split]
-        steps = np.array([r.step for r in rows])
-        values = [float(getattr(r, key)) for r in rows]
-        ax.plot(steps, values, color="tab:green", alpha=0.3, linewidth=1)
-        ax.plot(steps, smooth(values), color="darkgreen", linewidth=1.5)
+        for m in members:
+            rows = [r for r in log if r.split == split and r.member == m]
+            steps = np.array([r.step for r in rows])
+            values = [float(getattr(r, key)) for r in rows]
+            light, dark = MEMBER_COLOURS[m % len(MEMBER_COLOURS)]
+            ax.plot(steps, values, color=light, alpha=0.3, linewidth=1)
+            ax.plot(steps, smooth(values), color=dark, linewidth=1.5, label=f"member {m}" if len(members) > 1 else None)
+        if len(members) > 1:
+            ax.legend(fontsize=7)
         ax.set_title(label)
         ax.set_xlabel("step")
         ax.grid(alpha=0.3)

@@ -7,7 +7,7 @@ to the tokens, since a sequence's order is its priority and an encoder without p
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import torch
@@ -27,6 +27,8 @@ class Architecture:
     feedforward: int = 256
     head_hidden: int = 64
     dropout: float = 0.1
+    members: int = 1
+    """Networks of this shape trained from different seeds whose outputs are averaged (1: a single one)."""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -45,6 +47,8 @@ class MakespanNet(nn.Module):
 
     def __init__(self, arch: Architecture) -> None:
         super().__init__()
+        if arch.members != 1:
+            raise ValueError("a MakespanNet is one member; build an ensemble with build_net")
         self.arch = arch
         self.register_buffer("feature_mean", torch.zeros(arch.n_features))
         self.register_buffer("feature_std", torch.ones(arch.n_features))
@@ -85,3 +89,38 @@ class MakespanNet(nn.Module):
         pooled = (encoded * valid).sum(dim=1) / valid.sum(dim=1).clamp(min=1.0)
         out: Tensor = self.head(pooled).squeeze(-1)
         return out
+
+
+class MakespanEnsemble(nn.Module):
+    """The mean of several :class:`MakespanNet` outputs: members trained from different seeds disagree most
+    where the data says least, and their mean ranks more steadily than any one of them."""
+
+    def __init__(self, arch: Architecture, members: list[MakespanNet] | None = None) -> None:
+        super().__init__()
+        if arch.members < 2:
+            raise ValueError("an ensemble needs at least two members")
+        self.arch = arch
+        one = replace(arch, members=1)
+        nets = members if members is not None else [MakespanNet(one) for _ in range(arch.members)]
+        if len(nets) != arch.members or any(n.arch != one for n in nets):
+            raise ValueError(f"an ensemble of {arch.members} needs that many members of one architecture")
+        self.members = nn.ModuleList(nets)
+
+    @property
+    def y_max(self) -> Tensor:
+        """The target scale; every member is trained on the same split, so they share it."""
+        first: MakespanNet = self.members[0]  # type: ignore[assignment]
+        return first.y_max
+
+    def forward(self, x: Tensor, padding: Tensor) -> Tensor:
+        """The members' mean output (B values in (−1, 1))."""
+        return torch.stack([member(x, padding) for member in self.members]).mean(dim=0)
+
+
+MakespanModel = MakespanNet | MakespanEnsemble
+"""What the registry stores and the ranker runs."""
+
+
+def build_net(arch: Architecture) -> MakespanModel:
+    """An untrained network of ``arch``: a single one, or an ensemble when ``arch.members > 1``."""
+    return MakespanNet(arch) if arch.members == 1 else MakespanEnsemble(arch)

@@ -20,7 +20,7 @@ from services.dataset.store import DatasetStore
 from services.learning import registry
 from services.learning.candidates import check_covers, sample_candidates, sequence_space
 from services.learning.features import check_fits, columns, encode
-from services.learning.model import MakespanNet
+from services.learning.model import MakespanModel
 from services.learning.scopes import UNIFIED, check_scope, is_unified
 from services.learning.targets import unscale
 from services.planning.sequences import pending_objects
@@ -65,10 +65,10 @@ class Ranker:
     def __init__(self, store: DatasetStore, threads: int | None = None) -> None:
         self.store = store
         self.threads = threads if threads is not None else store.settings.rank_threads
-        self._nets: OrderedDict[str, MakespanNet] = OrderedDict()
+        self._nets: OrderedDict[str, MakespanModel] = OrderedDict()
         self._lock = threading.Lock()
 
-    def net(self, record: ModelRecord) -> MakespanNet:
+    def net(self, record: ModelRecord) -> MakespanModel:
         with self._lock:
             if record.version in self._nets:
                 self._nets.move_to_end(record.version)

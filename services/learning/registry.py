@@ -25,7 +25,7 @@ from services.dataset.store import DatasetStore
 from services.dataset.tables import table_of
 from services.learning.errors import ModelIntegrityError, ModelNotFoundError, NoActiveModelError
 from services.learning.jsonable import json_safe
-from services.learning.model import Architecture, MakespanNet
+from services.learning.model import Architecture, MakespanModel, build_net
 from services.learning.scopes import check_scope, families_of
 
 MODELS_DIR = "models"
@@ -60,7 +60,7 @@ def count_plans_of(store: DatasetStore, scope: str) -> int:
 
 def register(
     store: DatasetStore,
-    net: MakespanNet,
+    net: MakespanModel,
     scope: str,
     *,
     objective: str,
@@ -137,7 +137,7 @@ def list_models(store: DatasetStore, scope: str | None = None, limit: int = 100,
     return store.index.fetch(ModelRecord, stmt)
 
 
-def load(store: DatasetStore, record: ModelRecord) -> MakespanNet:
+def load(store: DatasetStore, record: ModelRecord) -> MakespanModel:
     """The network of ``record``, only when its weights file's sha256 matches the registry."""
     if record.weights_file is None:
         raise ModelIntegrityError(f"model {record.version} has no weights file")
@@ -155,7 +155,7 @@ def load(store: DatasetStore, record: ModelRecord) -> MakespanNet:
             f"{record.weights_sha256}; refusing to load it"
         )
     state = torch.load(io.BytesIO(data), weights_only=True)
-    net = MakespanNet(Architecture.from_dict(json.loads(record.architecture)))
+    net = build_net(Architecture.from_dict(json.loads(record.architecture)))
     net.load_state_dict(state)
     net.eval()
     return net

@@ -13,7 +13,7 @@ import copy
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,7 @@ import torch
 from retamp.errors import InvalidInputError
 from services.learning.dataset import Split, TrainingData
 from services.learning.features import columns
-from services.learning.model import Architecture, MakespanNet
+from services.learning.model import Architecture, MakespanEnsemble, MakespanModel, MakespanNet
 from services.learning.rank_metrics import kendall, spearman
 from services.learning.scopes import is_unified
 from services.learning.targets import (
@@ -59,12 +59,14 @@ class TrainParams:
     early_stop: bool = True
     with_derived: bool = True
     """Append the derived columns (per-robot loads and travel) to eq. 3.2's."""
+    members: int = 1
+    """Networks trained on the same split from seeds ``seed``, ``seed + 1``, …, their outputs averaged."""
 
     def __post_init__(self) -> None:
         if self.objective not in OBJECTIVES:
             raise InvalidInputError(f"unknown objective {self.objective!r}; known: {', '.join(OBJECTIVES)}")
         limits = {"epochs": (1, 10_000), "batch_size": (2, 4096), "evals_per_epoch": (1, 100), "threads": (1, 64),
-                  "layers": (1, 12), "heads": (1, 16)}
+                  "layers": (1, 12), "heads": (1, 16), "members": (1, 16)}
         for name, (lo, hi) in limits.items():
             value = getattr(self, name)
             if not lo <= value <= hi:
@@ -88,11 +90,13 @@ class StepLog:
     avg_scaled: float
     avg_normalized: float
     lr: float
+    member: int = 0
+    """Which member of an ensemble (each has its own steps from 0)."""
 
 
 @dataclass
 class TrainResult:
-    net: MakespanNet
+    net: MakespanModel
     architecture: Architecture
     log: list[StepLog]
     metrics: dict[str, Any]
@@ -120,7 +124,7 @@ def _batches(groups: np.ndarray, batch_size: int, rng: np.random.Generator) -> l
     return [rows[i : i + batch_size] for i in range(0, len(rows), batch_size)]
 
 
-def evaluate(net: MakespanNet, data: TrainingData) -> dict[str, float]:
+def evaluate(net: MakespanModel, data: TrainingData) -> dict[str, float]:
     """Losses of eq. 3.4, 3.7, 3.8 over ``data``, and the median per-configuration Spearman ρ / Kendall τ."""
     x, padding, Y, _ = _tensors(data)
     net.eval()
@@ -149,16 +153,62 @@ def evaluate(net: MakespanNet, data: TrainingData) -> dict[str, float]:
 
 
 def train(split: Split, params: TrainParams, progress: ProgressFn | None = None) -> TrainResult:
-    """Fit a network on ``split.train``; log every step, and the test set ``evals_per_epoch`` times an epoch."""
+    """Fit a network (or each member of an ensemble) on ``split.train``; log every step, and the test set
+    ``evals_per_epoch`` times an epoch. ``progress`` counts the steps of all members together."""
     started = time.perf_counter()
     torch.set_num_threads(params.threads)
-    torch.manual_seed(params.seed)
-    rng = np.random.default_rng(params.seed)
     width = len(columns(is_unified(params.scope), params.with_derived))
     if split.train.features.x.shape[-1] != width:
         raise InvalidInputError(f"features have {split.train.features.x.shape[-1]} columns; scope needs {width}")
     arch = Architecture(n_features=width, d_model=params.d_model, heads=params.heads, layers=params.layers,
                         feedforward=2 * params.d_model)
+    per_member = math.ceil(len(split.train) / params.batch_size) * params.epochs
+    fits = []
+    for m in range(params.members):
+        def member_progress(step: int, total: int, losses: dict[str, float], done: int = m * per_member) -> None:
+            if progress is not None:
+                progress(done + step, params.members * per_member, losses)
+
+        fits.append(_fit(split, params, arch, m, member_progress))
+    log = [row for fit in fits for row in fit.log]
+    if params.members == 1:
+        net: MakespanModel = fits[0].net
+        model_arch = arch
+    else:
+        model_arch = replace(arch, members=params.members)
+        net = MakespanEnsemble(model_arch, [fit.net for fit in fits])
+    net.eval()
+    metrics: dict[str, Any] = {
+        "train": evaluate(net, split.train),
+        "test": evaluate(net, split.test),
+        "initial_test": fits[0].initial,
+        "steps": fits[0].steps,
+        "kept_step": fits[0].kept,
+        "y_max": float(net.y_max),
+        "objective": params.objective,
+    }
+    if params.members > 1:
+        metrics["members"] = [
+            {"seed": params.seed + m, "kept_step": fit.kept, "test": evaluate(fit.net, split.test)}
+            for m, fit in enumerate(fits)
+        ]
+    return TrainResult(net, model_arch, log, metrics, params, time.perf_counter() - started)
+
+
+@dataclass
+class _Fit:
+    net: MakespanNet
+    log: list[StepLog]
+    initial: dict[str, float]
+    steps: int
+    kept: int
+
+
+def _fit(split: Split, params: TrainParams, arch: Architecture, member: int, progress: ProgressFn) -> _Fit:
+    """One network trained from seed ``params.seed + member`` (its initial weights and batch order)."""
+    seed = params.seed + member
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
     net = MakespanNet(arch)
     x, padding, Y, groups = _tensors(split.train)
     valid_rows = x[~padding]
@@ -173,7 +223,7 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
     eval_every = max(1, steps_per_epoch // params.evals_per_epoch)
     initial = evaluate(net, split.test)
     log: list[StepLog] = [StepLog(0, 0, "test", initial["mse"], initial["avg_scaled"], initial["avg_normalized"],
-                                  params.lr)]
+                                  params.lr, member)]
     best = (_score(initial), 0, copy.deepcopy(net.state_dict()))
     step = 0
     for epoch in range(params.epochs):
@@ -194,29 +244,20 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
                     "avg_scaled": float(avg_scaled(y_hat, y[rows], y_max)),
                     "avg_normalized": float(avg_normalized(y_hat, y[rows])),
                 }
-            log.append(StepLog(step, epoch, "train", lr=lr, **batch))
+            log.append(StepLog(step, epoch, "train", lr=lr, member=member, **batch))
             if step % eval_every == 0 or step == total:
                 test = evaluate(net, split.test)
-                log.append(StepLog(step, epoch, "test", test["mse"], test["avg_scaled"], test["avg_normalized"], lr))
+                log.append(StepLog(step, epoch, "test", test["mse"], test["avg_scaled"], test["avg_normalized"], lr,
+                                   member))
                 if params.early_stop and _score(test) > best[0]:
                     best = (_score(test), step, copy.deepcopy(net.state_dict()))
-            if progress is not None:
-                progress(step, total, batch)
+            progress(step, total, batch)
     kept = step
     if params.early_stop and best[1] != step:
         net.load_state_dict(best[2])
         kept = best[1]
     net.eval()
-    metrics = {
-        "train": evaluate(net, split.train),
-        "test": evaluate(net, split.test),
-        "initial_test": initial,
-        "steps": step,
-        "kept_step": kept,
-        "y_max": y_max,
-        "objective": params.objective,
-    }
-    return TrainResult(net, arch, log, metrics, params, time.perf_counter() - started)
+    return _Fit(net, log, initial, step, kept)
 
 
 def _score(test: dict[str, float]) -> tuple[float, float]:

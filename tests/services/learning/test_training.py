@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -46,9 +47,9 @@ def test_training_lowers_the_test_loss_and_registers_the_model(generated: Datase
     metrics = json.loads((outcome.files[0].parent / "metrics.json").read_text())
     kept = [r for r in tests if r.step == metrics["kept_step"]][-1]
     assert metrics["test"]["mse"] == pytest.approx(kept.mse)
-    assert metrics["test"]["median_spearman"] == max(
-        metrics["test"]["median_spearman"], metrics["initial_test"]["median_spearman"]
-    )
+    rho, rho_initial = metrics["test"]["median_spearman"], metrics["initial_test"]["median_spearman"]
+    if rho_initial is not None:  # None: no test configuration had three plans to rank (the data is timed)
+        assert rho is not None and rho >= rho_initial
     record = registry.active(generated, "conveyor")
     assert record.version == outcome.record.version and record.plans_seen == len(dataset.load(generated, "conveyor"))
     summary = json.loads(record.data_summary)
@@ -71,3 +72,41 @@ def test_too_little_data_is_a_clear_error(tmp_path: Path) -> None:
         InvalidInputError, match="no successful plans for scope 'random'"
     ):
         dataset.load(store, "random")
+
+
+def test_an_ensemble_averages_members_trained_from_successive_seeds(generated: DatasetStore) -> None:
+    import torch
+
+    from services.learning.model import MakespanEnsemble
+    from services.learning.training import train
+
+    single = TrainParams(scope="conveyor", epochs=2, batch_size=8, d_model=16, layers=1, heads=2, seed=3)
+    split = dataset.split(dataset.load(generated, "conveyor"), single.seed)
+    one = train(split, single)
+    both = train(split, dataclasses.replace(single, members=2))
+    assert isinstance(both.net, MakespanEnsemble) and both.architecture.members == 2
+    first, second = both.net.members
+    # member 0 is the single model of the same seed; member 1 is another network
+    assert [r.mse for r in both.log if r.member == 0] == [r.mse for r in one.log]
+    assert [r.mse for r in both.log if r.member == 1] != [r.mse for r in one.log]
+    x = torch.from_numpy(split.test.features.x)
+    pad = torch.from_numpy(split.test.features.padding)
+    with torch.no_grad():
+        assert torch.allclose(both.net(x, pad), (first(x, pad) + second(x, pad)) / 2)
+    assert [m["seed"] for m in both.metrics["members"]] == [3, 4]
+
+
+def test_a_registered_ensemble_loads_with_its_members(generated: DatasetStore) -> None:
+    import torch
+
+    from services.learning.model import MakespanEnsemble
+
+    params = TrainParams(scope="conveyor", epochs=1, batch_size=8, d_model=16, layers=1, heads=2, members=3)
+    outcome = train_and_register(generated, params, activate=False)
+    loaded = registry.load(generated, outcome.record)
+    assert isinstance(loaded, MakespanEnsemble) and len(loaded.members) == 3
+    data = dataset.load(generated, "conveyor")
+    x, pad = torch.from_numpy(data.features.x), torch.from_numpy(data.features.padding)
+    with torch.no_grad():
+        assert torch.equal(loaded(x, pad), outcome.result.net(x, pad))
+    assert json.loads(outcome.record.architecture)["members"] == 3
