@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
+from services.planning.mj_state import set_carried
 from services.planning.tracks import PlanState
 from services.planning.world_state import ObjectTimeline, holders_of, rest_poses
 from services.scenes.builder import build, ee_site
@@ -135,7 +136,7 @@ class MjChecker:
         if carried:  # the robots' kinematics place their EE sites; the objects they carry follow them
             mujoco.mj_kinematics(m, d)
             for adr, holder, T_ee_obj in carried:
-                self._put_carried(adr, holder, T_ee_obj)
+                set_carried(d, adr, self.ee_site[holder], T_ee_obj)
         if self._filtered:
             m.geom_contype[:] = self._query_contype(r, held)
         mujoco.mj_kinematics(m, d)
@@ -160,16 +161,6 @@ class MjChecker:
                 continue
             return False
         return True
-
-    def _put_carried(self, adr: int, holder: int, T_ee_obj: Array) -> None:
-        """Set a carried object's free joint from its holder's EE site (computed by ``mj_kinematics``)."""
-        d = self.data
-        site = self.ee_site[holder]
-        R = d.site_xmat[site].reshape(3, 3)
-        d.qpos[adr : adr + 3] = d.site_xpos[site] + R @ T_ee_obj[:3, 3]
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, (R @ T_ee_obj[:3, :3]).ravel())
-        d.qpos[adr + 3 : adr + 7] = quat
 
     def _query_contype(self, r: int, held: int) -> NDArray[np.int32]:
         """The contypes that let MuJoCo collide only pairs with a geom of robot ``r`` or of the object it holds:

@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from schemas import RobotConfig, SceneConfig
+from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD, Trajectory
-from services.kinematics.frames import ee_world
-from services.kinematics.transforms import matrix_to_pose7, pose_to_matrix, quat_to_matrix, rigid_inverse
-from services.scenes.builder import build
+from services.kinematics.transforms import pose_to_matrix, quat_to_matrix, rigid_inverse
+from services.planning.mj_state import set_carried
+from services.scenes.builder import build, ee_site
 
 PENETRATION_TOL = 1e-3
 """Contacts deeper than this (m) are collisions; shallower ones are numerical touching."""
@@ -52,6 +52,7 @@ class _Index:
     geom_object: np.ndarray  # object index of a geom, -1 if none
     geom_support: np.ndarray  # bool: floor or obstacle
     geom_wall: np.ndarray  # bool
+    ee_site: list[int]  # per robot, the site at its EE frame
 
 
 def _subtree(model: mujoco.MjModel, root: int) -> set[int]:
@@ -90,7 +91,8 @@ def _index(model: mujoco.MjModel, scene: SceneConfig) -> _Index:
             geom_object[g] = object_names[name]
         geom_support[g] = name == "floor" or name.startswith("obstacle/")
         geom_wall[g] = name.startswith("wall/")
-    return _Index(robot_qpos, object_qpos, geom_robot, geom_tool, geom_object, geom_support, geom_wall)
+    ee_sites = [model.site(ee_site(r.id)).id for r in scene.robots]
+    return _Index(robot_qpos, object_qpos, geom_robot, geom_tool, geom_object, geom_support, geom_wall, ee_sites)
 
 
 def _angle(qa: np.ndarray, qb: np.ndarray) -> float:
@@ -105,6 +107,31 @@ def validate(
     model = model if model is not None else build(scene, visual=False)
     data = mujoco.MjData(model)
     idx = _index(model, scene)
+    saved = model.geom_contype.copy(), model.geom_conaffinity.copy()
+    _skip_still_pairs(model, idx)
+    try:
+        _check_states(scene, traj, model, data, idx, substeps, report)
+    finally:
+        model.geom_contype[:], model.geom_conaffinity[:] = saved
+    return report
+
+
+def _skip_still_pairs(model: mujoco.MjModel, idx: _Index) -> None:
+    """Let MuJoCo skip pairs whose contacts the replay ignores: walls (never checked) and pairs of two geoms
+    that never move (floor, obstacles). Only with symmetric bitmasks, where a pair collides iff its contypes
+    share a bit: clearing a still geom's contype keeps its pairs with robots and objects."""
+    if not np.array_equal(model.geom_contype, model.geom_conaffinity):
+        return
+    still = (idx.geom_robot < 0) & (idx.geom_object < 0)
+    model.geom_contype[still] = 0
+    model.geom_conaffinity[idx.geom_wall] = 0
+    model.geom_contype[idx.geom_wall] = 0
+
+
+def _check_states(
+    scene: SceneConfig, traj: Trajectory, model: mujoco.MjModel, data: mujoco.MjData, idx: _Index, substeps: int,
+    report: ValidationReport,
+) -> None:
     _check_limits(scene, traj, model, idx, report)
     _check_end(scene, traj, report)
     # the pose of each held object relative to its holder's EE, per grid step
@@ -125,17 +152,17 @@ def validate(
                 grasps[(r, k)] = rigid_inverse(T_ee) @ T_obj
         for f in fracs:
             q = (1.0 - f) * traj.q[t] + f * traj.q[nxt]
-            _set_state(data, idx, q, traj, t, nxt, f, grasps, mounts, moved[t])
+            _set_state(model, data, idx, q, traj, t, nxt, f, grasps, moved[t])
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
             report.states_checked += 1
             _check_contacts(model, data, idx, traj, t, report, time=t + f)
             if not report.ok and len(report.reasons) >= MAX_REASONS:
-                return report
-    return report
+                return
 
 
 def _set_state(
+    model: mujoco.MjModel,
     data: mujoco.MjData,
     idx: _Index,
     q: np.ndarray,
@@ -144,18 +171,20 @@ def _set_state(
     nxt: int,
     f: float,
     grasps: dict[tuple[int, int], np.ndarray],
-    robots: list[RobotConfig],
     moved: np.ndarray,
 ) -> None:
+    """Robots at ``q``; a held object carried rigidly by its holder's EE site (placed by a first
+    ``mj_kinematics``), every other object at its recorded pose."""
     for i, jadr in enumerate(idx.robot_qpos):
         data.qpos[jadr] = q[i]
     held_now = {k: r for (r, k) in grasps}
     for k, adr in enumerate(idx.object_qpos):
-        if k in held_now:
-            holder = held_now[k]
-            data.qpos[adr : adr + 7] = matrix_to_pose7(ee_world(robots[holder], q[holder]) @ grasps[(holder, k)])
-        else:
+        if k not in held_now:
             data.qpos[adr : adr + 7] = traj.objects[nxt if f > 0.0 and moved[k] else t, k]
+    if held_now:
+        mujoco.mj_kinematics(model, data)
+        for k, holder in held_now.items():
+            set_carried(data, idx.object_qpos[k], idx.ee_site[holder], grasps[(holder, k)])
     data.qvel[:] = 0.0
 
 

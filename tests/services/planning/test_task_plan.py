@@ -158,3 +158,22 @@ def test_every_box_of_a_sampled_scene_has_a_task_the_planner_accepts(
     planner = TaskPlanner(scene, setup.motion, setup.checker)
     space = SequenceSpace(scene, planner.reach(), allow=planner.task_possible)
     assert all(any(t.type == "pick" for t in space.options[o.id]) for o in scene.objects)
+
+
+def test_validation_skips_only_pairs_it_ignores_and_restores_the_model(planned, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from services.planning import validation
+    from services.scenes.builder import build
+
+    scene, _, last = planned
+    traj = last.trajectory
+    q = traj.q.copy()
+    q[40:, 0, 1] += 0.6  # into the floor and through the box on the way
+    bad = dataclasses.replace(traj, q=q)
+    model = build(scene, visual=False)
+    before = model.geom_contype.copy(), model.geom_conaffinity.copy()
+    skipped = validate(scene, bad, model=model)
+    assert np.array_equal(model.geom_contype, before[0]) and np.array_equal(model.geom_conaffinity, before[1])
+    monkeypatch.setattr(validation, "_skip_still_pairs", lambda model, idx: None)
+    every_pair = validate(scene, bad, model=model)
+    assert not skipped.ok and skipped.reasons == every_pair.reasons
+    assert skipped.states_checked == every_pair.states_checked
