@@ -9,6 +9,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from retamp.cli.common import DataOption, err_console, handle_errors, print_json, settings_for
+from services.learning.defaults import DISTILL_CANDIDATES, ENSEMBLE_MEMBERS
 
 
 def train(
@@ -27,7 +28,12 @@ def train(
     seed: Annotated[int, typer.Option(min=0, help="seed of the split, the initial weights and the batches")] = 0,
     members: Annotated[
         int, typer.Option(min=1, max=16, help="networks trained from seeds seed, seed+1, … whose mean ranks")
-    ] = 1,
+    ] = ENSEMBLE_MEMBERS,
+    distill: Annotated[
+        int, typer.Option(min=0, max=1000, help="with several members, register one network that predicts their "
+                          "mean, also fitted to this many drawn candidates per training configuration (0: register "
+                          "the ensemble itself)")
+    ] = DISTILL_CANDIDATES,
     activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
     data: DataOption = None,
 ) -> None:
@@ -42,7 +48,8 @@ def train(
     try:
         check_scope(scope)
         params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
-                             weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members)
+                             weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members,
+                             distill_candidates=distill)
         with open_store(settings) as store, Progress(
             TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
             TimeElapsedColumn(), console=err_console, transient=True,

@@ -42,6 +42,8 @@ class TrainingData:
     configuration_ids: tuple[str, ...]
     families: dict[str, int] = field(default_factory=dict)
     """Successful plans per family."""
+    scenes: tuple[SceneConfig, ...] = ()
+    """The scene of each configuration (aligned with ``configuration_ids``; empty when not loaded)."""
 
     def __len__(self) -> int:
         return len(self.makespans)
@@ -55,6 +57,7 @@ class TrainingData:
             tuple(self.roots[i] for i in rows),
             self.configuration_ids,
             fam,
+            self.scenes,
         )
 
 
@@ -138,8 +141,10 @@ def load(store: DatasetStore, scope: str, with_derived: bool = True) -> Training
     row_roots: list[str] = []
     config_ids = tuple(sorted(by_config))
     families: dict[str, int] = {}
+    scenes: list[SceneConfig] = []
     for g, cid in enumerate(config_ids):
         scene: SceneConfig = configs[cid].scene_config()
+        scenes.append(scene)
         group = by_config[cid]
         sequences: list[Sequence] = [p.sequence_model() for p in group]
         parts.append(encode(scene, sequences, unified, with_derived))
@@ -154,6 +159,7 @@ def load(store: DatasetStore, scope: str, with_derived: bool = True) -> Training
         tuple(row_roots),
         config_ids,
         families,
+        tuple(scenes),
     )
 
 

@@ -21,7 +21,8 @@ import torch
 
 from retamp.errors import InvalidInputError
 from services.learning.dataset import Split, TrainingData
-from services.learning.features import columns
+from services.learning.defaults import DISTILL_CANDIDATES, ENSEMBLE_MEMBERS
+from services.learning.features import columns, concat, encode
 from services.learning.model import Architecture, MakespanEnsemble, MakespanModel, MakespanNet
 from services.learning.rank_metrics import kendall, spearman
 from services.learning.scopes import is_unified
@@ -59,14 +60,19 @@ class TrainParams:
     early_stop: bool = True
     with_derived: bool = True
     """Append the derived columns (per-robot loads and travel) to eq. 3.2's."""
-    members: int = 1
+    members: int = ENSEMBLE_MEMBERS
     """Networks trained on the same split from seeds ``seed``, ``seed + 1``, …, their outputs averaged."""
+    distill_candidates: int = DISTILL_CANDIDATES
+    """With several members: the model registered is one network trained to predict what their mean predicts
+    (as fast to rank with as one member), on the training plans and this many more candidate sequences drawn
+    per training configuration (no planning needed: the ensemble labels them). 0: register the ensemble."""
 
     def __post_init__(self) -> None:
         if self.objective not in OBJECTIVES:
             raise InvalidInputError(f"unknown objective {self.objective!r}; known: {', '.join(OBJECTIVES)}")
         limits = {"epochs": (1, 10_000), "batch_size": (2, 4096), "evals_per_epoch": (1, 100), "threads": (1, 64),
-                  "layers": (1, 12), "heads": (1, 16), "members": (1, 16)}
+                  "layers": (1, 12), "heads": (1, 16), "members": (1, 16),
+                  "distill_candidates": (0, 1000)}
         for name, (lo, hi) in limits.items():
             value = getattr(self, name)
             if not lo <= value <= hi:
@@ -91,7 +97,8 @@ class StepLog:
     avg_normalized: float
     lr: float
     member: int = 0
-    """Which member of an ensemble (each has its own steps from 0)."""
+    """Which member of an ensemble (each has its own steps from 0); the network distilled from K members
+    is logged as member K."""
 
 
 @dataclass
@@ -170,29 +177,75 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
                 progress(done + step, params.members * per_member, losses)
 
         fits.append(_fit(split, params, arch, m, member_progress))
-    log = [row for fit in fits for row in fit.log]
-    if params.members == 1:
-        net: MakespanModel = fits[0].net
-        model_arch = arch
-    else:
-        model_arch = replace(arch, members=params.members)
-        net = MakespanEnsemble(model_arch, [fit.net for fit in fits])
-    net.eval()
-    metrics: dict[str, Any] = {
-        "train": evaluate(net, split.train),
-        "test": evaluate(net, split.test),
-        "initial_test": fits[0].initial,
-        "steps": fits[0].steps,
-        "kept_step": fits[0].kept,
-        "y_max": float(net.y_max),
-        "objective": params.objective,
-    }
+    final = fits[0]
+    student: _Fit | None = None
+    net: MakespanModel = final.net
+    model_arch = arch
+    extra: dict[str, Any] = {}
     if params.members > 1:
-        metrics["members"] = [
+        ensemble = MakespanEnsemble(replace(arch, members=params.members), [fit.net for fit in fits]).eval()
+        extra["members"] = [
             {"seed": params.seed + m, "kept_step": fit.kept, "test": evaluate(fit.net, split.test)}
             for m, fit in enumerate(fits)
         ]
+        extra["ensemble"] = {"train": evaluate(ensemble, split.train), "test": evaluate(ensemble, split.test)}
+        if params.distill_candidates > 0:
+            inputs, drawn = _teacher_inputs(split.train, ensemble, params)
+            extra["distilled"] = {"training_plans": len(split.train), "drawn_candidates": drawn}
+
+            def student_progress(step: int, total: int, losses: dict[str, float]) -> None:
+                if progress is not None:
+                    progress(params.members * per_member + step, params.members * per_member + total, losses)
+
+            # stopped like the members, at its best test ρ: on held-out conveyor configurations the student that
+            # ran the whole schedule ranked worse than one member, the early-stopped one as well as the ensemble
+            final = student = _fit(split, params, arch, params.members, student_progress, inputs)
+            net = student.net
+        else:
+            net, model_arch = ensemble, ensemble.arch
+    net.eval()
+    log = [row for fit in fits for row in fit.log] + (student.log if student is not None else [])
+    metrics: dict[str, Any] = {
+        "train": evaluate(net, split.train),
+        "test": evaluate(net, split.test),
+        "initial_test": final.initial,
+        "steps": final.steps,
+        "kept_step": final.kept,
+        "y_max": float(net.y_max),
+        "objective": params.objective,
+        **extra,
+    }
     return TrainResult(net, model_arch, log, metrics, params, time.perf_counter() - started)
+
+
+_Inputs = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]
+"""Features, padding, scaled targets and configuration group of each row a network is fitted to."""
+
+
+def _teacher_inputs(train_data: TrainingData, teacher: MakespanEnsemble, params: TrainParams) -> tuple[_Inputs, int]:
+    """The training rows and ``distill_candidates`` drawn candidates per training configuration, each labelled
+    with the teacher's prediction; and how many candidates were drawn."""
+    from services.learning.candidates import sample_candidates, sequence_space
+
+    parts = [train_data.features]
+    groups = [train_data.groups]
+    drawn = 0
+    if train_data.scenes:
+        for g in np.unique(train_data.groups).tolist():
+            scene = train_data.scenes[g]
+            try:
+                space = sequence_space(scene)
+            except InvalidInputError:  # the planner no longer finds a sequence of it: its plans still count
+                continue
+            sequences = sample_candidates(space, params.distill_candidates, params.seed + g)
+            parts.append(encode(scene, sequences, is_unified(params.scope), params.with_derived, checked=True))
+            groups.append(np.full(len(sequences), g, dtype=np.int64))
+            drawn += len(sequences)
+    features = concat(parts)
+    x, padding = torch.from_numpy(features.x), torch.from_numpy(features.padding)
+    with torch.no_grad():
+        y = teacher(x, padding)
+    return (x, padding, y, torch.from_numpy(np.concatenate(groups))), drawn
 
 
 @dataclass
@@ -204,8 +257,12 @@ class _Fit:
     kept: int
 
 
-def _fit(split: Split, params: TrainParams, arch: Architecture, member: int, progress: ProgressFn) -> _Fit:
-    """One network trained from seed ``params.seed + member`` (its initial weights and batch order)."""
+def _fit(
+    split: Split, params: TrainParams, arch: Architecture, member: int, progress: ProgressFn,
+    inputs: _Inputs | None = None,
+) -> _Fit:
+    """One network trained from seed ``params.seed + member`` (its initial weights and batch order), on the
+    training plans or on ``inputs``; standardisation and target scale come from the training plans either way."""
     seed = params.seed + member
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -215,9 +272,11 @@ def _fit(split: Split, params: TrainParams, arch: Architecture, member: int, pro
     y_max = y_max_for(Y)
     net.set_normalisation(valid_rows.mean(dim=0), valid_rows.std(dim=0, correction=0), y_max)
     y = scale(Y, y_max)
+    if inputs is not None:
+        x, padding, y, groups = inputs
     optimizer = torch.optim.RAdam(net.parameters(), lr=params.lr, weight_decay=params.weight_decay,
                                   decoupled_weight_decay=True)
-    steps_per_epoch = math.ceil(len(Y) / params.batch_size)
+    steps_per_epoch = math.ceil(len(y) / params.batch_size)
     total = steps_per_epoch * params.epochs
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: max(0.0, 1.0 - s / total))
     eval_every = max(1, steps_per_epoch // params.evals_per_epoch)
@@ -227,7 +286,7 @@ def _fit(split: Split, params: TrainParams, arch: Architecture, member: int, pro
     best = (_score(initial), 0, copy.deepcopy(net.state_dict()))
     step = 0
     for epoch in range(params.epochs):
-        for rows_np in _batches(split.train.groups, params.batch_size, rng):
+        for rows_np in _batches(groups.numpy(), params.batch_size, rng):
             rows = torch.from_numpy(rows_np)
             net.train()
             y_hat = net(x[rows], padding[rows])

@@ -15,7 +15,7 @@ from services.learning.training import TrainParams
 from tests.api.conftest import AUTH, Recorder
 from tests.services.learning import factory
 
-TINY = TrainParams(scope="conveyor", epochs=3, batch_size=16, d_model=32, layers=1, heads=2)
+TINY = TrainParams(scope="conveyor", epochs=3, batch_size=16, d_model=32, layers=1, heads=2, members=1)
 
 
 @pytest.fixture

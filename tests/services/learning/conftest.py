@@ -15,7 +15,7 @@ from services.learning.training import TrainParams
 from tests.services.dataset.conftest import database_url, postgres_url  # noqa: F401
 from tests.services.learning import factory
 
-TINY = {"epochs": 4, "batch_size": 16, "d_model": 32, "layers": 1, "heads": 2}
+TINY = {"epochs": 4, "batch_size": 16, "d_model": 32, "layers": 1, "heads": 2, "members": 1}
 
 
 @pytest.fixture

@@ -57,7 +57,7 @@ def test_training_lowers_the_test_loss_and_registers_the_model(generated: Datase
 
 
 def test_training_is_repeatable(generated: DatasetStore) -> None:
-    params = TrainParams(scope="conveyor", epochs=2, batch_size=8, d_model=16, layers=1, heads=2, seed=7)
+    params = TrainParams(scope="conveyor", epochs=2, batch_size=8, d_model=16, layers=1, heads=2, seed=7, members=1)
     split = dataset.split(dataset.load(generated, "conveyor"), params.seed)
     from services.learning.training import train
 
@@ -80,10 +80,10 @@ def test_an_ensemble_averages_members_trained_from_successive_seeds(generated: D
     from services.learning.model import MakespanEnsemble
     from services.learning.training import train
 
-    single = TrainParams(scope="conveyor", epochs=2, batch_size=8, d_model=16, layers=1, heads=2, seed=3)
+    single = TrainParams(scope="conveyor", epochs=2, batch_size=8, d_model=16, layers=1, heads=2, seed=3, members=1)
     split = dataset.split(dataset.load(generated, "conveyor"), single.seed)
     one = train(split, single)
-    both = train(split, dataclasses.replace(single, members=2))
+    both = train(split, dataclasses.replace(single, members=2, distill_candidates=0))
     assert isinstance(both.net, MakespanEnsemble) and both.architecture.members == 2
     first, second = both.net.members
     # member 0 is the single model of the same seed; member 1 is another network
@@ -101,7 +101,9 @@ def test_a_registered_ensemble_loads_with_its_members(generated: DatasetStore) -
 
     from services.learning.model import MakespanEnsemble
 
-    params = TrainParams(scope="conveyor", epochs=1, batch_size=8, d_model=16, layers=1, heads=2, members=3)
+    params = TrainParams(
+        scope="conveyor", epochs=1, batch_size=8, d_model=16, layers=1, heads=2, members=3, distill_candidates=0
+    )
     outcome = train_and_register(generated, params, activate=False)
     loaded = registry.load(generated, outcome.record)
     assert isinstance(loaded, MakespanEnsemble) and len(loaded.members) == 3
@@ -110,3 +112,28 @@ def test_a_registered_ensemble_loads_with_its_members(generated: DatasetStore) -
     with torch.no_grad():
         assert torch.equal(loaded(x, pad), outcome.result.net(x, pad))
     assert json.loads(outcome.record.architecture)["members"] == 3
+
+
+def test_a_distilled_network_learns_to_predict_the_ensembles_mean(store: DatasetStore, configs: list) -> None:  # type: ignore[type-arg]
+    from services.learning.model import MakespanEnsemble, MakespanNet
+    from services.learning.training import train
+
+    params = TrainParams(scope="conveyor", epochs=6, batch_size=16, d_model=32, layers=1, heads=2, members=2, seed=1)
+    split = dataset.split(dataset.load(store, "conveyor"), params.seed)
+    teacher = train(split, dataclasses.replace(params, distill_candidates=0)).net
+    distilled = train(split, params)
+    student = distilled.net
+    assert isinstance(teacher, MakespanEnsemble) and isinstance(student, MakespanNet)
+    assert distilled.architecture.members == 1  # served as one network
+    assert {r.member for r in distilled.log} == {0, 1, 2}
+    fitted = [r.mse for r in distilled.log if r.member == 2 and r.split == "train"]  # against the teacher's labels
+    assert sum(fitted[-3:]) / 3 < fitted[0]
+
+
+def test_distillation_draws_candidates_of_the_training_configurations(generated: DatasetStore) -> None:
+    from services.learning.training import train
+
+    params = TrainParams(scope="conveyor", epochs=1, batch_size=8, d_model=16, layers=1, heads=2, members=2)
+    split = dataset.split(dataset.load(generated, "conveyor"), params.seed)
+    facts = train(split, params).metrics["distilled"]
+    assert facts["training_plans"] == len(split.train) and facts["drawn_candidates"] > 0
