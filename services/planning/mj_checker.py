@@ -14,16 +14,14 @@ from numpy.typing import NDArray
 
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD
-from services.planning.mj_state import set_carried
+from services.planning.mj_state import model_index, set_carried
 from services.planning.tracks import PlanState
 from services.planning.world_state import ObjectTimeline, holders_of, rest_poses
-from services.scenes.builder import build, ee_site
+from services.scenes.builder import build
 
 Array = NDArray[np.float64]
 CLEARANCE = 0.002
 """Contacts closer than this (m) count as collisions while planning: a margin over exact touching."""
-
-_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
 
 
 class MjChecker:
@@ -35,38 +33,13 @@ class MjChecker:
         self.model.geom_margin[:] = CLEARANCE
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self.robot_qpos = [
-            np.array([int(m.jnt_qposadr[m.joint(f"{r.id}/{j}_joint").id]) for j in _JOINTS]) for r in scene.robots
-        ]
-        self.ee_site = [m.site(ee_site(r.id)).id for r in scene.robots]
-        self.object_qpos = [int(m.jnt_qposadr[m.joint(f"object/{o.id}/free").id]) for o in scene.objects]
-        n_r = len(scene.robots)
-        body_robot = np.full(m.nbody, -1)
-        tool = np.zeros(m.nbody, bool)
-        for i, r in enumerate(scene.robots):
-            for b in range(m.nbody):
-                if m.body(b).name.startswith(f"{r.id}/"):
-                    body_robot[b] = i
-            root = m.body(f"{r.id}/wrist_3_link").id
-            for b in range(m.nbody):
-                anc = b
-                while anc > 0 and anc != root:
-                    anc = int(m.body_parentid[anc])
-                tool[b] = tool[b] or anc == root
-        self.geom_robot = body_robot[m.geom_bodyid]
-        self.geom_tool = tool[m.geom_bodyid]
-        names = {f"object/{o.id}": k for k, o in enumerate(scene.objects)}
-        self.geom_object = np.array([names.get(m.geom(g).name, -1) for g in range(m.ngeom)])
-        self.geom_support = np.array(
-            [m.geom(g).name == "floor" or m.geom(g).name.startswith("obstacle/") for g in range(m.ngeom)]
-        )
-        self.geom_wall = np.array([m.geom(g).name.startswith("wall/") for g in range(m.ngeom)])
+        self.index = model_index(m, scene)
         self._contype = m.geom_contype.copy()
         self._filtered = bool(np.array_equal(m.geom_contype, m.geom_conaffinity))
         """With symmetric collision bitmasks a pair collides iff its contypes share a bit; clearing the contype
         of every geom outside a query's own keeps exactly the pairs that involve one of its own."""
         self._own_contype: dict[tuple[int, int], NDArray[np.int32]] = {}
-        self.n_robots = n_r
+        self.n_robots = len(scene.robots)
         self._rest = rest_poses(scene)
         self.state: PlanState | None = None
         self.checks = 0
@@ -122,11 +95,11 @@ class MjChecker:
         q_all[r] = q
         held_all = held_all.copy()
         held_all[r] = held
-        for i, jadr in enumerate(self.robot_qpos):
+        for i, jadr in enumerate(self.index.robot_qpos):
             d.qpos[jadr] = q_all[i]
-        holders = holders_of(held_all, len(self.object_qpos))
+        holders = holders_of(held_all, len(self.index.object_qpos))
         carried = []
-        for k, adr in enumerate(self.object_qpos):
+        for k, adr in enumerate(self.index.object_qpos):
             if k == held and rel is not None:
                 carried.append((adr, r, rel))
             elif holders[k] >= 0:
@@ -136,7 +109,7 @@ class MjChecker:
         if carried:  # the robots' kinematics place their EE sites; the objects they carry follow them
             mujoco.mj_kinematics(m, d)
             for adr, holder, T_ee_obj in carried:
-                set_carried(d, adr, self.ee_site[holder], T_ee_obj)
+                set_carried(d, adr, self.index.ee_site[holder], T_ee_obj)
         if self._filtered:
             m.geom_contype[:] = self._query_contype(r, held)
         mujoco.mj_kinematics(m, d)
@@ -146,10 +119,10 @@ class MjChecker:
             return True
         geoms = d.contact.geom[:n]
         a, b = geoms[:, 0], geoms[:, 1]
-        mine = (self.geom_robot[a] == r) | (self.geom_robot[b] == r)
+        mine = (self.index.geom_robot[a] == r) | (self.index.geom_robot[b] == r)
         if held >= 0:
-            mine |= (self.geom_object[a] == held) | (self.geom_object[b] == held)
-        close = (d.contact.dist[:n] < CLEARANCE) & mine & ~self.geom_wall[a] & ~self.geom_wall[b]
+            mine |= (self.index.geom_object[a] == held) | (self.index.geom_object[b] == held)
+        close = (d.contact.dist[:n] < CLEARANCE) & mine & ~self.index.geom_wall[a] & ~self.index.geom_wall[b]
         for g1, g2 in zip(a[close].tolist(), b[close].tolist(), strict=True):
             if alone and self._other_robot_side(r, held_all, g1, g2):
                 continue
@@ -167,17 +140,17 @@ class MjChecker:
         contacts between other geoms (a resting box on its table) are never asked about."""
         key = (r, held)
         if key not in self._own_contype:
-            own = self.geom_robot == r
+            own = self.index.geom_robot == r
             if held >= 0:
-                own |= self.geom_object == held
+                own |= self.index.geom_object == held
             self._own_contype[key] = np.where(own, self._contype, 0).astype(self._contype.dtype)
         return self._own_contype[key]
 
     def _other_robot_side(self, r: int, held_all: NDArray[np.int64], g1: int, g2: int) -> bool:
         carried = {int(k) for i, k in enumerate(held_all) if i != r and k >= 0}
+        idx = self.index
         return any(
-            (self.geom_robot[g] >= 0 and self.geom_robot[g] != r) or int(self.geom_object[g]) in carried
-            for g in (g1, g2)
+            (idx.geom_robot[g] >= 0 and idx.geom_robot[g] != r) or int(idx.geom_object[g]) in carried for g in (g1, g2)
         )
 
     def _moving_robot_side(self, r: int, held_all: NDArray[np.int64], step: int, g1: int, g2: int) -> bool:
@@ -185,18 +158,19 @@ class MjChecker:
         assert self.state is not None
         moving = {i for i, tr in enumerate(self.state.tracks) if i != r and tr.end > step}
         carried = {int(held_all[i]) for i in moving if held_all[i] >= 0}
-        return any(int(self.geom_robot[g]) in moving or int(self.geom_object[g]) in carried for g in (g1, g2))
+        idx = self.index
+        return any(int(idx.geom_robot[g]) in moving or int(idx.geom_object[g]) in carried for g in (g1, g2))
 
     def _excused(self, r: int, held: int, ignore: int, allow_support: bool, a: int, b: int) -> bool:
-        k = int(self.geom_object[b])
+        k = int(self.index.geom_object[b])
         if k < 0:
             return False
-        if self.geom_robot[a] == r and self.geom_tool[a] and (k == held or k == ignore):
+        if self.index.geom_robot[a] == r and self.index.geom_tool[a] and (k == held or k == ignore):
             return True
-        if k == held and allow_support and self.geom_support[a]:
+        if k == held and allow_support and self.index.geom_support[a]:
             return True
-        o = int(self.geom_robot[a])
-        return k == held and o >= 0 and o != r and bool(self.geom_tool[a]) and self._held_lately(o, k)
+        o = int(self.index.geom_robot[a])
+        return k == held and o >= 0 and o != r and bool(self.index.geom_tool[a]) and self._held_lately(o, k)
 
     def _held_lately(self, o: int, k: int) -> bool:
         """Whether robot ``o`` held object ``k`` within the last two steps: a handover partner letting go."""

@@ -17,8 +17,8 @@ import numpy as np
 from schemas import SceneConfig
 from schemas.trajectory import NOT_HELD, Trajectory
 from services.kinematics.transforms import pose_to_matrix, quat_to_matrix, rigid_inverse
-from services.planning.mj_state import set_carried
-from services.scenes.builder import build, ee_site
+from services.planning.mj_state import ARM_JOINTS, ModelIndex, model_index, set_carried
+from services.scenes.builder import build
 
 PENETRATION_TOL = 1e-3
 """Contacts deeper than this (m) are collisions; shallower ones are numerical touching."""
@@ -41,60 +41,6 @@ class ValidationReport:
             self.reasons.append(reason)
 
 
-@dataclass(frozen=True)
-class _Index:
-    """Where each robot's joints and each object's free joint live in qpos, and what each geom is."""
-
-    robot_qpos: list[np.ndarray]
-    object_qpos: list[int]
-    geom_robot: np.ndarray  # robot index of a geom, -1 if none
-    geom_tool: np.ndarray  # bool: the geom is part of the end effector (wrist 3 and below)
-    geom_object: np.ndarray  # object index of a geom, -1 if none
-    geom_support: np.ndarray  # bool: floor or obstacle
-    geom_wall: np.ndarray  # bool
-    ee_site: list[int]  # per robot, the site at its EE frame
-
-
-def _subtree(model: mujoco.MjModel, root: int) -> set[int]:
-    out = {root}
-    for b in range(root + 1, model.nbody):
-        if int(model.body_parentid[b]) in out:
-            out.add(b)
-    return out
-
-
-def _index(model: mujoco.MjModel, scene: SceneConfig) -> _Index:
-    joints = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
-    robot_qpos = []
-    geom_robot = np.full(model.ngeom, -1)
-    geom_tool = np.zeros(model.ngeom, bool)
-    body_robot = np.full(model.nbody, -1)
-    tool_bodies: set[int] = set()
-    for i, r in enumerate(scene.robots):
-        adr = [int(model.jnt_qposadr[model.joint(f"{r.id}/{j}_joint").id]) for j in joints]
-        robot_qpos.append(np.array(adr))
-        for b in range(model.nbody):
-            if model.body(b).name.startswith(f"{r.id}/"):
-                body_robot[b] = i
-        tool_bodies |= _subtree(model, model.body(f"{r.id}/wrist_3_link").id)
-    object_qpos = [int(model.jnt_qposadr[model.joint(f"object/{o.id}/free").id]) for o in scene.objects]
-    geom_object = np.full(model.ngeom, -1)
-    geom_support = np.zeros(model.ngeom, bool)
-    geom_wall = np.zeros(model.ngeom, bool)
-    object_names = {f"object/{o.id}": k for k, o in enumerate(scene.objects)}
-    for g in range(model.ngeom):
-        name = model.geom(g).name
-        body = int(model.geom_bodyid[g])
-        geom_robot[g] = body_robot[body]
-        geom_tool[g] = body in tool_bodies
-        if name in object_names:
-            geom_object[g] = object_names[name]
-        geom_support[g] = name == "floor" or name.startswith("obstacle/")
-        geom_wall[g] = name.startswith("wall/")
-    ee_sites = [model.site(ee_site(r.id)).id for r in scene.robots]
-    return _Index(robot_qpos, object_qpos, geom_robot, geom_tool, geom_object, geom_support, geom_wall, ee_sites)
-
-
 def _angle(qa: np.ndarray, qb: np.ndarray) -> float:
     return float(2.0 * np.arccos(min(1.0, abs(float(np.dot(qa, qb))))))
 
@@ -106,7 +52,7 @@ def validate(
     report = ValidationReport()
     model = model if model is not None else build(scene, visual=False)
     data = mujoco.MjData(model)
-    idx = _index(model, scene)
+    idx = model_index(model, scene)
     saved = model.geom_contype.copy(), model.geom_conaffinity.copy()
     _skip_still_pairs(model, idx)
     try:
@@ -116,7 +62,7 @@ def validate(
     return report
 
 
-def _skip_still_pairs(model: mujoco.MjModel, idx: _Index) -> None:
+def _skip_still_pairs(model: mujoco.MjModel, idx: ModelIndex) -> None:
     """Let MuJoCo skip pairs whose contacts the replay ignores: walls (never checked) and pairs of two geoms
     that never move (floor, obstacles). Only with symmetric bitmasks, where a pair collides iff its contypes
     share a bit: clearing a still geom's contype keeps its pairs with robots and objects."""
@@ -129,7 +75,7 @@ def _skip_still_pairs(model: mujoco.MjModel, idx: _Index) -> None:
 
 
 def _check_states(
-    scene: SceneConfig, traj: Trajectory, model: mujoco.MjModel, data: mujoco.MjData, idx: _Index, substeps: int,
+    scene: SceneConfig, traj: Trajectory, model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, substeps: int,
     report: ValidationReport,
 ) -> None:
     _check_limits(scene, traj, model, idx, report)
@@ -164,7 +110,7 @@ def _check_states(
 def _set_state(
     model: mujoco.MjModel,
     data: mujoco.MjData,
-    idx: _Index,
+    idx: ModelIndex,
     q: np.ndarray,
     traj: Trajectory,
     t: int,
@@ -194,7 +140,7 @@ def _near_grasp(traj: Trajectory, r: int, k: int, t: int) -> bool:
 
 
 def _check_contacts(
-    model: mujoco.MjModel, data: mujoco.MjData, idx: _Index, traj: Trajectory, t: int, report: ValidationReport,
+    model: mujoco.MjModel, data: mujoco.MjData, idx: ModelIndex, traj: Trajectory, t: int, report: ValidationReport,
     time: float,
 ) -> None:
     n = data.ncon
@@ -215,7 +161,7 @@ def _check_contacts(
         report.fail(f"step {time:.2f}: {b1}:{n1} penetrates {b2}:{n2} by {-depth * 1000:.1f} mm")
 
 
-def _allowed(idx: _Index, traj: Trajectory, t: int, a: int, b: int) -> bool:
+def _allowed(idx: ModelIndex, traj: Trajectory, t: int, a: int, b: int) -> bool:
     """A tool touching its (about to be) held object; a free or held box touching a support."""
     k = int(idx.geom_object[b])
     if k < 0:
@@ -227,7 +173,7 @@ def _allowed(idx: _Index, traj: Trajectory, t: int, a: int, b: int) -> bool:
 
 
 def _check_limits(
-    scene: SceneConfig, traj: Trajectory, model: mujoco.MjModel, idx: _Index, report: ValidationReport
+    scene: SceneConfig, traj: Trajectory, model: mujoco.MjModel, idx: ModelIndex, report: ValidationReport
 ) -> None:
     vmax = np.array([r.vmax for r in scene.robots])
     step = np.abs(np.diff(traj.q, axis=0))
@@ -239,15 +185,13 @@ def _check_limits(
             f"limit {vmax[r, j]} rad per step"
         )
     for r, robot in enumerate(scene.robots):
-        lo = np.array([model.jnt_range[model.joint(f"{robot.id}/{j}_joint").id][0] for j in _JOINTS])
-        hi = np.array([model.jnt_range[model.joint(f"{robot.id}/{j}_joint").id][1] for j in _JOINTS])
+        lo = np.array([model.jnt_range[model.joint(f"{robot.id}/{j}_joint").id][0] for j in ARM_JOINTS])
+        hi = np.array([model.jnt_range[model.joint(f"{robot.id}/{j}_joint").id][1] for j in ARM_JOINTS])
         bad = (traj.q[:, r] < lo - 1e-9) | (traj.q[:, r] > hi + 1e-9)
         if bad.any():
             t, j = (int(x) for x in np.argwhere(bad)[0])
             report.fail(f"robot {robot.id!r} joint {j} leaves its range at step {t}: {traj.q[t, r, j]:.4f} rad")
 
-
-_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
 
 
 def _check_end(scene: SceneConfig, traj: Trajectory, report: ValidationReport) -> None:

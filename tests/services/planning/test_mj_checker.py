@@ -31,7 +31,7 @@ def test_filtering_pairs_changes_no_answer() -> None:
     for _ in range(300):
         r = int(rng.integers(filtered.n_robots))
         q = np.array(filtered.scene.robots[r].home) + rng.normal(0.0, 0.8, 6)
-        held = int(rng.integers(-1, len(filtered.object_qpos)))
+        held = int(rng.integers(-1, len(filtered.index.object_qpos)))
         args = (r, q, 0.0, held, NOT_HELD, bool(rng.integers(2)), rel if held >= 0 else None)
         a, b = filtered.free(*args), plain.free(*args)
         assert a == b
@@ -45,7 +45,7 @@ def test_a_carried_object_sits_at_its_holders_ee() -> None:
     q = np.array(robot.home) + 0.2
     rel = translation((0.01, -0.02, 0.06))
     filtered.free(1, q, 0.0, held=0, rel=rel)
-    adr = filtered.object_qpos[0]
+    adr = filtered.index.object_qpos[0]
     expect = ee_world(robot, q) @ rel
     assert np.allclose(filtered.data.qpos[adr : adr + 3], expect[:3, 3], atol=1e-9)
     assert np.allclose(filtered.data.xmat[filtered.model.body("object/b0").id].reshape(3, 3), expect[:3, :3], atol=1e-9)
