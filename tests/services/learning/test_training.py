@@ -37,7 +37,7 @@ def test_the_split_keeps_every_root_configuration_on_one_side(generated: Dataset
 
 
 def test_training_lowers_the_test_loss_and_registers_the_model(generated: DatasetStore) -> None:
-    params = TrainParams(scope="conveyor", epochs=15, batch_size=8, d_model=32, layers=1, heads=2)
+    params = TrainParams(scope="conveyor", epochs=15, batch_size=8, d_model=32, layers=1, heads=2, members=1)
     outcome = train_and_register(generated, params)
     tests = [r for r in outcome.result.log if r.split == "test"]
     assert tests[0].step == 0
