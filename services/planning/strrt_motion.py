@@ -31,6 +31,8 @@ families 99 % of the first solutions came within 2400, the slowest at 3200), the
 iteration after a solution rewires the goal tree and costs 3-4 times one before; 150 shortened the motions
 of sampled random and conveyor scenes by ~28 % over none, 500 by little more). Only the search's deadline
 cuts a query short."""
+SHORTCUT_TRIES = 8
+"""Straight moves to a goal tried from the nodes of a solved path, earliest arrival first."""
 _LOWER = np.ascontiguousarray(JOINT_LIMITS[:, 0])
 _UPPER = np.ascontiguousarray(JOINT_LIMITS[:, 1])
 
@@ -57,12 +59,37 @@ class StrrtMotionPlanner:
                 query.q_start, float(query.t_start), query.goals, query.vmax, _LOWER, _UPPER,
                 state_valid, motion_valid, world, query.r, checker.timeline, params, seed=seed,
             )
-        if not result.solved:
-            return None
-        grid = np.asarray(result.grid(int(query.t_start)))
-        grid[0] = query.q_start
-        grid[-1] = query.goals[result.goal_index]
-        return grid
+            if not result.solved:
+                return None
+            grid = np.asarray(result.grid(int(query.t_start)))
+            grid[0] = query.q_start
+            grid[-1] = query.goals[result.goal_index]
+            return _shortcut_to_goal(grid, result.path, query, world, checker.timeline)
+
+
+def _shortcut_to_goal(grid: Array, nodes: Array, query: MotionQuery, world: World, timeline: Timeline) -> Array:
+    """``grid`` with its tail after one of its tree nodes replaced by the straight move to a goal at full speed,
+    where that is free and arrives sooner; of the (node, goal) pairs, the earliest free arrival is taken.
+
+    ST-RRT*'s improving iterations shorten the arrival by sampling; this tries, for a handful of compiled
+    straight-move checks, the move no sampled path beats: the nodes of the path are integer-time states.
+    """
+    t0 = int(query.t_start)
+    arrival = t0 + grid.shape[0] - 1
+    candidates: list[tuple[int, int, int]] = []
+    for row in nodes[:-1]:
+        t = int(round(float(row[-1])))
+        q = row[:-1]
+        for g, goal in enumerate(query.goals):
+            steps = int(math.ceil(float(np.max(np.abs(goal - q) / query.vmax)) - 1e-9))
+            if t + steps < arrival:
+                candidates.append((t + steps, t, g))
+    for _, t, g in sorted(candidates)[:SHORTCUT_TRIES]:
+        i = t - t0
+        tail = np.ascontiguousarray(densify(np.array([grid[i], query.goals[g]]), query.vmax))
+        if path_valid(world, query.r, tail, float(t), timeline):
+            return np.concatenate([grid[:i], tail])
+    return grid
 
 
 def _straight_at_full_speed(query: MotionQuery, world: World, timeline: Timeline) -> Array | None:
