@@ -1158,9 +1158,9 @@ def _fill_step(world: World, tl: Timeline, o: int, k: int) -> None:  # pragma: n
 
 
 @njit(cache=True)
-def fill_timeline(world: World, tl: Timeline, o: int) -> None:  # pragma: no cover - compiled
-    """Recompute robot ``o``'s per-step bounds after its ``q``/``held_*`` rows were written."""
-    for k in range(tl.n_steps[o]):
+def fill_timeline(world: World, tl: Timeline, o: int, start: int = 0) -> None:  # pragma: no cover - compiled
+    """Recompute robot ``o``'s per-step bounds from step ``start`` on after its ``q``/``held_*`` rows were written."""
+    for k in range(max(start, 0), tl.n_steps[o]):
         _fill_step(world, tl, o, k)
 
 
@@ -1187,12 +1187,15 @@ def with_trajectory(
     held_on: BoolArray | None = None,
     held_pose: Array | None = None,
     held_h: Array | None = None,
+    keep: int = 0,
 ) -> Timeline:
     """``timeline`` with robot ``r``'s motion set to joints ``qs`` ``(n, 6)`` (and what it holds per step).
 
     Grows the capacity when needed (returning a new timeline); otherwise edits ``timeline`` in place
     and returns it. ``held_on`` is ``(n,)``; ``held_pose`` / ``held_h`` are per step ``(n, 4, 4)`` /
-    ``(n, 3)`` or one value for all steps. ``qs`` of length 0 removes the robot.
+    ``(n, 3)`` or one value for all steps. ``qs`` of length 0 removes the robot. ``keep``: the first
+    ``keep`` steps are known to be what the timeline holds already (a track extended), so only the bounds
+    from the last of them on are recomputed.
     """
     q = np.ascontiguousarray(qs, dtype=np.float64).reshape(-1, 6)
     n = len(q)
@@ -1211,7 +1214,7 @@ def with_trajectory(
     if held_h is not None:
         tl.held_h[r, :n] = np.asarray(held_h, dtype=np.float64)
     tl.n_steps[r] = n
-    fill_timeline(world, tl, r)
+    fill_timeline(world, tl, r, min(keep, n) - 1)
     return tl
 
 

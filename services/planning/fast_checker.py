@@ -32,7 +32,8 @@ class FastChecker:
         self.world, self.info = build_world(scene, build(scene, visual=False))
         self.halves = [np.asarray(o.size, dtype=np.float64) / 2 for o in scene.objects]
         self.object_ids = [o.id for o in scene.objects]
-        self.timeline: Timeline = empty_timeline(self.world, 512)
+        self._timeline: Timeline = empty_timeline(self.world, 512)
+        self._synced = True
         self._static: Timeline = empty_timeline(self.world, 1)
         self.state: PlanState | None = None
         self.checks = 0
@@ -42,19 +43,12 @@ class FastChecker:
 
     def reset(self, state: PlanState) -> None:
         """Plan against ``state``: every robot's track as the timeline, objects where the events put them (a plan
-        state is immutable: the one already set needs nothing)."""
+        state is immutable: the one already set needs nothing). The timeline rows are written when a query
+        first needs them: a query of a robot alone (a grasp candidate) needs none of them."""
         if state is self.state:
             return
         self.state = state
-        tl = self.timeline
-        static = self._static
-        for o, track in enumerate(state.tracks):
-            rels = tuple(rel for r, _, rel in state.grasps if r == o)
-            if not self._same(o, track, rels):
-                tl = with_trajectory(self.world, tl, o, track.q, *self._holdings(state, o, track.held))
-                self._applied[o] = (track, rels)
-            static = with_trajectory(self.world, static, o, track.q[-1:], *self._holdings(state, o, track.held[-1:]))
-        self.timeline, self._static = tl, static
+        self._synced = False
         ev = state.events
         for k, oid in enumerate(self.object_ids):
             start_box = self.info.object_start.get(oid)
@@ -71,16 +65,60 @@ class FastChecker:
             else:
                 self.world.box_on[goal_box] = False
 
+    @property
+    def timeline(self) -> Timeline:
+        """Every robot's track of the state last reset to, with what it holds per step."""
+        self._sync()
+        return self._timeline
+
+    def _sync(self) -> None:
+        """Write the rows of the tracks that changed since they were last written (both timelines)."""
+        if self._synced or self.state is None:
+            return
+        state, tl, static = self.state, self._timeline, self._static
+        for o, track in enumerate(state.tracks):
+            rels = tuple(rel for r, _, rel in state.grasps if r == o)
+            if not self._same(o, track, rels):  # else its rows of both timelines hold this track already
+                holdings = self._holdings(state, o, track.held)
+                keep = self._kept_prefix(tl, o, track, holdings)
+                tl = with_trajectory(self.world, tl, o, track.q, *holdings, keep=keep)
+                static = with_trajectory(
+                    self.world, static, o, track.q[-1:], *self._holdings(state, o, track.held[-1:])
+                )
+                self._applied[o] = (track, rels)
+        self._timeline, self._static = tl, static
+        self._synced = True
+
     def _holdings(self, state: PlanState, o: int, held: NDArray[np.int64]) -> tuple[NDArray[np.bool_], Array, Array]:
         """Per step of robot ``o``: whether it holds an object, its pose in the EE frame, its half extents."""
         on = held >= 0
         hT = np.tile(np.eye(4), (len(held), 1, 1))
         hh = np.zeros((len(held), 3))
-        for i in np.flatnonzero(on):
-            k = int(held[i])
-            hT[i] = state.grasp(o, k)
-            hh[i] = self.halves[k]
+        for k in np.unique(held[on]).tolist():
+            steps = held == k
+            hT[steps] = state.grasp(o, k)
+            hh[steps] = self.halves[k]
         return on, hT, hh
+
+    def _kept_prefix(
+        self, tl: Timeline, o: int, track: Track, holdings: tuple[NDArray[np.bool_], Array, Array]
+    ) -> int:
+        """How many first steps of ``track`` robot ``o``'s timeline rows hold already: all of the track applied
+        before when ``track`` extends it with the same joints, holdings and grasps (their bounds stay)."""
+        applied = self._applied[o]
+        if applied is None:
+            return 0
+        m = applied[0].q.shape[0]
+        on, hT, hh = holdings
+        same = (
+            m <= track.q.shape[0]
+            and int(tl.n_steps[o]) == m
+            and np.array_equal(track.q[:m], tl.q[o, :m])
+            and np.array_equal(on[:m], tl.held_on[o, :m])
+            and np.array_equal(hT[:m], tl.held_pose[o, :m])
+            and np.array_equal(hh[:m], tl.held_h[o, :m])
+        )
+        return m if same else 0
 
     def _same(self, o: int, track: Track, rels: tuple[Array, ...]) -> bool:
         applied = self._applied[o]
@@ -132,6 +170,8 @@ class FastChecker:
     def _static_for(self, r: int, t: float, alone: bool) -> Timeline:
         """Robots idle from ``t`` on stay obstacles at their final state; robots still moving are left out."""
         assert self.state is not None
+        if not alone:
+            self._sync()
         tl = self._static
         for o, track in enumerate(self.state.tracks):
             if o != r and (alone or track.end > t):
