@@ -86,6 +86,7 @@ def _check_states(
     # whether each object's recorded pose changes from step t to t + 1 (np.allclose, for all steps at once)
     moved = np.zeros((T, traj.objects.shape[1]), dtype=bool)
     moved[:-1] = ~np.isclose(traj.objects[1:], traj.objects[:-1]).all(axis=2)
+    joints = np.concatenate(idx.robot_qpos)  # qpos addresses of every robot's joints, robot by robot
     for t in range(T):
         nxt = min(t + 1, T - 1)
         fracs = [0.0] if t == T - 1 else [k / substeps for k in range(substeps)]
@@ -98,7 +99,7 @@ def _check_states(
                 grasps[(r, k)] = rigid_inverse(T_ee) @ T_obj
         for f in fracs:
             q = (1.0 - f) * traj.q[t] + f * traj.q[nxt]
-            _set_state(model, data, idx, q, traj, t, nxt, f, grasps, moved[t])
+            _set_state(model, data, idx, q, traj, t, nxt, f, grasps, moved[t], joints)
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
             report.states_checked += 1
@@ -118,11 +119,11 @@ def _set_state(
     f: float,
     grasps: dict[tuple[int, int], np.ndarray],
     moved: np.ndarray,
+    joints: np.ndarray,
 ) -> None:
     """Robots at ``q``; a held object carried rigidly by its holder's EE site (placed by a first
     ``mj_kinematics``), every other object at its recorded pose."""
-    for i, jadr in enumerate(idx.robot_qpos):
-        data.qpos[jadr] = q[i]
+    data.qpos[joints] = q.ravel()
     held_now = {k: r for (r, k) in grasps}
     for k, adr in enumerate(idx.object_qpos):
         if k not in held_now:
@@ -146,12 +147,13 @@ def _check_contacts(
     n = data.ncon
     if n == 0:
         return
-    dist = data.contact.dist[:n]
-    deep = np.flatnonzero(dist < -PENETRATION_TOL)
-    geoms = data.contact.geom[:n]
-    for i in deep:
-        g1, g2 = int(geoms[i, 0]), int(geoms[i, 1])
-        depth = float(dist[i])
+    dists = data.contact.dist[:n].tolist()
+    if min(dists) >= -PENETRATION_TOL:
+        return
+    geoms = data.contact.geom[:n].tolist()
+    for (g1, g2), depth in zip(geoms, dists, strict=True):
+        if depth >= -PENETRATION_TOL:
+            continue
         if idx.geom_wall[g1] or idx.geom_wall[g2]:
             continue
         if _allowed(idx, traj, t, g1, g2) or _allowed(idx, traj, t, g2, g1):
