@@ -71,8 +71,9 @@ def _shortcut_to_goal(grid: Array, nodes: Array, query: MotionQuery, world: Worl
     """``grid`` with its tail after one of its tree nodes replaced by the straight move to a goal at full speed,
     where that is free and arrives sooner; of the (node, goal) pairs, the earliest free arrival is taken.
 
-    ST-RRT*'s improving iterations shorten the arrival by sampling; this tries, for a handful of compiled
-    straight-move checks, the move no sampled path beats: the nodes of the path are integer-time states.
+    ST-RRT*'s improving iterations shorten the arrival by sampling; from a state of the path, no path arrives
+    sooner than the straight move at full speed, so a handful of compiled checks of those moves can still
+    shorten what sampling left (the tail starts at the path's own grid state, which is checked with it).
     """
     t0 = int(query.t_start)
     arrival = t0 + grid.shape[0] - 1
