@@ -148,12 +148,12 @@ class MjChecker:
         """
         self.checks += 1
         m, d = self.model, self.data
-        scene = self._surroundings(r, t, held)
-        self._step = scene.step
-        held_all = scene.held
-        d.qpos[:] = scene.qpos
+        around = self._surroundings(r, t, held)
+        self._step = around.step
+        held_all = around.held
+        d.qpos[:] = around.qpos
         d.qpos[self.index.robot_qpos[r]] = q
-        if held >= 0 and (rel is not None or scene.holds_own):
+        if held >= 0 and (rel is not None or around.holds_own):
             # the object robot r carries follows its EE site, which mj_kinematics places
             assert self.state is not None
             mujoco.mj_kinematics(m, d)
@@ -175,7 +175,7 @@ class MjChecker:
                 continue
             if alone and self._other_robot_side(r, held_all, g1, g2):
                 continue
-            if static_only and self._moving_robot_side(r, held_all, scene.step, g1, g2):
+            if static_only and self._moving_robot_side(r, held_all, around.step, g1, g2):
                 continue
             if self._excused(r, held, ignore, allow_support, g1, g2) or self._excused(
                 r, held, ignore, allow_support, g2, g1
