@@ -3,7 +3,8 @@
 Batches are drawn configuration by configuration (configurations shuffled, their plans kept together, then
 cut into batches), so the pairwise objective sees pairs of one configuration in every batch. RAdam carries
 a weight decay; with ``early_stop`` the weights kept are those of the test evaluation with the best median
-per-configuration Spearman ρ (ties: lower test MSE), and the metrics say at which step. Everything is
+per-configuration Spearman ρ (ties: lower test MSE), and the metrics say at which step. The untrained
+weights are never kept, even where their ρ on a handful of test configurations happens to be the best. Everything is
 seeded and runs on a fixed number of CPU threads, so a run is repeatable.
 """
 
@@ -283,7 +284,7 @@ def _fit(
     initial = evaluate(net, split.test)
     log: list[StepLog] = [StepLog(0, 0, "test", initial["mse"], initial["avg_scaled"], initial["avg_normalized"],
                                   params.lr, member)]
-    best = (_score(initial), 0, copy.deepcopy(net.state_dict()))
+    best: tuple[tuple[float, float], int, dict[str, Any]] | None = None  # never the untrained weights
     step = 0
     for epoch in range(params.epochs):
         for rows_np in _batches(groups.numpy(), params.batch_size, rng):
@@ -308,11 +309,11 @@ def _fit(
                 test = evaluate(net, split.test)
                 log.append(StepLog(step, epoch, "test", test["mse"], test["avg_scaled"], test["avg_normalized"], lr,
                                    member))
-                if params.early_stop and _score(test) > best[0]:
+                if params.early_stop and (best is None or _score(test) > best[0]):
                     best = (_score(test), step, copy.deepcopy(net.state_dict()))
             progress(step, total, batch)
     kept = step
-    if params.early_stop and best[1] != step:
+    if params.early_stop and best is not None and best[1] != step:
         net.load_state_dict(best[2])
         kept = best[1]
     net.eval()

@@ -47,13 +47,22 @@ def test_training_lowers_the_test_loss_and_registers_the_model(generated: Datase
     metrics = json.loads((outcome.files[0].parent / "metrics.json").read_text())
     kept = [r for r in tests if r.step == metrics["kept_step"]][-1]
     assert metrics["test"]["mse"] == pytest.approx(kept.mse)
-    rho, rho_initial = metrics["test"]["median_spearman"], metrics["initial_test"]["median_spearman"]
-    if rho_initial is not None:  # None: no test configuration had three plans to rank (the data is timed)
-        assert rho is not None and rho >= rho_initial
+    assert metrics["kept_step"] >= 1  # trained weights, never the initial ones
     record = registry.active(generated, "conveyor")
     assert record.version == outcome.record.version and record.plans_seen == len(dataset.load(generated, "conveyor"))
     summary = json.loads(record.data_summary)
     assert summary["train_plans"] + summary["test_plans"] == summary["plans"] == record.plans_seen
+
+
+def test_early_stopping_never_keeps_the_untrained_weights(generated: DatasetStore) -> None:
+    """With a learning rate too small to change anything every evaluation ties with the initial one; the first
+    evaluation after training steps is kept, not the initial weights."""
+    params = TrainParams(scope="conveyor", epochs=2, batch_size=8, d_model=16, layers=1, heads=2, members=1,
+                         lr=1e-12, distill_candidates=0)
+    outcome = train_and_register(generated, params)
+    metrics = json.loads((outcome.files[0].parent / "metrics.json").read_text())
+    tests = [r for r in outcome.result.log if r.split == "test"]
+    assert metrics["kept_step"] == tests[1].step >= 1
 
 
 def test_training_is_repeatable(generated: DatasetStore) -> None:
