@@ -4,8 +4,8 @@ Batches are drawn configuration by configuration (configurations shuffled, their
 cut into batches), so the pairwise objective sees pairs of one configuration in every batch. RAdam carries
 a weight decay; with ``early_stop`` the weights kept are those of the test evaluation with the best median
 per-configuration Spearman ρ (ties: lower test MSE), and the metrics say at which step. The untrained
-weights are never kept, even where their ρ on a handful of test configurations happens to be the best. Everything is
-seeded and runs on a fixed number of CPU threads, so a run is repeatable.
+weights are never kept, even where their ρ on a handful of test configurations happens to be the best.
+Everything is seeded and runs on a fixed number of CPU threads, so a run is repeatable.
 """
 
 from __future__ import annotations

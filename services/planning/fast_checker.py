@@ -112,7 +112,6 @@ class FastChecker:
         on, hT, hh = holdings
         same = (
             m <= track.q.shape[0]
-            and int(tl.n_steps[o]) == m
             and np.array_equal(track.q[:m], tl.q[o, :m])
             and np.array_equal(on[:m], tl.held_on[o, :m])
             and np.array_equal(hT[:m], tl.held_pose[o, :m])

@@ -103,11 +103,16 @@ class MotionQuery:
         return self.free_motion(path[i], path[i + 1], t0 + i)
 
 
+def min_steps(q_a: Array, q_b: Array, vmax: Array) -> int:
+    """Fewest grid steps between two configurations under the per-joint velocity limit."""
+    return int(math.ceil(float(np.max(np.abs(q_b - q_a) / vmax)) - 1e-9))
+
+
 def densify(waypoints: Array, vmax: Array) -> Array:
     """Resample a joint path onto the grid: linear segments at full speed, every step within ``vmax``."""
     out = [waypoints[0]]
     for a, b in itertools.pairwise(waypoints):
-        n = int(math.ceil(float(np.max(np.abs(b - a) / vmax)) - 1e-9))
+        n = min_steps(a, b, vmax)
         for i in range(1, n + 1):
             out.append(a + (b - a) * (i / n))
         if n == 0 and not np.array_equal(out[-1], b):

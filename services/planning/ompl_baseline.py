@@ -7,7 +7,6 @@ hit while waiting, or waits longer than ``max_wait`` steps, fails.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,8 +122,3 @@ def plan_ompl(query: MotionQuery, params: OmplParams | None = None) -> Array | N
         if timed is not None:
             return timed
     return None
-
-
-def min_steps(q_a: Array, q_b: Array, vmax: Array) -> int:
-    """Fewest grid steps between two configurations under the per-joint velocity limit."""
-    return int(math.ceil(float(np.max(np.abs(q_b - q_a) / vmax)) - 1e-9))

@@ -13,7 +13,7 @@ from services.collision.kernels import Timeline, motion_valid, path_valid, state
 from services.collision.world import World
 from services.kinematics.ur5e import JOINT_LIMITS
 from services.planning.fast_checker import FastChecker
-from services.planning.motion import MotionQuery, densify
+from services.planning.motion import MotionQuery, densify, min_steps
 from services.planning.strrt import plan_strrt
 from services.planning.strrt_params import StrrtParams
 
@@ -82,7 +82,7 @@ def _shortcut_to_goal(grid: Array, nodes: Array, query: MotionQuery, world: Worl
         t = int(round(float(row[-1])))
         q = row[:-1]
         for g, goal in enumerate(query.goals):
-            steps = int(math.ceil(float(np.max(np.abs(goal - q) / query.vmax)) - 1e-9))
+            steps = min_steps(q, goal, query.vmax)
             if t + steps < arrival:
                 candidates.append((t + steps, t, g))
     for _, t, g in sorted(candidates)[:SHORTCUT_TRIES]:

@@ -30,8 +30,7 @@ from services.kinematics.frames import ee_world, ik_ee_world, pose_matrix
 from services.kinematics.transforms import rigid_inverse, rot_z
 from services.kinematics.ur5e import nearest
 from services.planning.mj_checker import MjChecker
-from services.planning.motion import MotionQuery, StateChecker, densify
-from services.planning.ompl_baseline import min_steps
+from services.planning.motion import MotionQuery, StateChecker, densify, min_steps
 from services.planning.search import Outcome
 from services.planning.sequences import Reach
 from services.planning.side_grasps import side_grasps

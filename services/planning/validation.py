@@ -195,7 +195,6 @@ def _check_limits(
             report.fail(f"robot {robot.id!r} joint {j} leaves its range at step {t}: {traj.q[t, r, j]:.4f} rad")
 
 
-
 def _check_end(scene: SceneConfig, traj: Trajectory, report: ValidationReport) -> None:
     for r, robot in enumerate(scene.robots):
         gap = float(np.max(np.abs(traj.q[-1, r] - np.asarray(robot.home))))
