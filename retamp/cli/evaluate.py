@@ -26,6 +26,10 @@ def evaluate(
     min_valid: Annotated[
         int, typer.Option(min=0, help="replace a configuration whose first repeat plans fewer candidates validly")
     ] = 5,
+    workers: Annotated[
+        int, typer.Option(min=1, max=64, help="processes planning configurations side by side (at most the free "
+                          "cores: each attempt's compute time is measured on one core)")
+    ] = 1,
     data: DataOption = None,
 ) -> None:
     """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best."""
@@ -39,7 +43,7 @@ def evaluate(
     started = time.perf_counter()
     try:
         params = EvalParams(family=family, configs=configs, candidates=candidates, repeats=repeats, seed=seed,
-                            sequence_budget_s=sequence_budget_s, min_valid=min_valid)
+                            sequence_budget_s=sequence_budget_s, min_valid=min_valid, workers=workers)
         with open_store(settings) as store:
             if model:
                 models = [registry.get(store, v) for v in model]

@@ -121,7 +121,8 @@ def report_md(summary: dict[str, Any]) -> str:
         f"{len(summary['configurations'])} held-out configurations, up to {p['candidates']} candidate sequences "
         f"each, {p['repeats']} repeats; every candidate planned from scratch once per repeat "
         f"(limit {p['sequence_budget_s']} s per sequence); planning took {summary['planning_s']} s of "
-        f"{summary['wall_s']} s wall time.",
+        f"{summary['wall_s']} s wall time"
+        + (f" ({p['workers']} worker processes side by side)." if p.get("workers", 1) > 1 else "."),
         "",
         *_skipped_md(summary["skipped_configurations"], p["min_valid"]),
         "## Training data",

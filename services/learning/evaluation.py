@@ -55,9 +55,12 @@ class EvalParams:
     planner: str = DEFAULT_PLANNER
     min_valid: int = 5
     """Fewest candidates the first repeat must plan validly for a configuration to count."""
+    workers: int = 1
+    """Processes planning scenes side by side; the result is the same for any number of them."""
 
     def __post_init__(self) -> None:
-        limits = {"configs": (1, 1000), "candidates": (2, 1000), "repeats": (1, 100), "min_valid": (0, 1000)}
+        limits = {"configs": (1, 1000), "candidates": (2, 1000), "repeats": (1, 100), "min_valid": (0, 1000),
+                  "workers": (1, 64)}
         for name, (lo, hi) in limits.items():
             value = getattr(self, name)
             if not lo <= value <= hi:
@@ -202,6 +205,98 @@ def plan_candidates(
     return out
 
 
+@dataclass(frozen=True)
+class SceneJob:
+    """One held-out scene to plan: ``index`` is its place in the held-out order (it seeds the candidate draw)."""
+
+    index: int
+    scene: SceneConfig
+    params: EvalParams
+
+
+@dataclass
+class SceneOutcome:
+    job: SceneJob
+    candidates: list[Sequence]
+    space_size: int
+    attempts: list[list[Attempt]]
+    planning_s: float
+    skipped: Skipped | None = None
+
+
+def plan_scene(job: SceneJob, tick: Callable[[], None] | None = None) -> SceneOutcome:
+    """Draw the scene's candidates and plan them ``repeats`` times; stop after the first repeat when it plans
+    fewer than ``min_valid`` validly (the outcome says it was skipped). ``tick`` is called per attempt."""
+    params, scene = job.params, job.scene
+    t0 = time.perf_counter()
+    space = sequence_space(scene, params.planner)
+    candidates = sample_candidates(space, params.candidates, params.seed + job.index)
+    attempts: list[list[Attempt]] = []
+    for r in range(params.repeats):
+        attempts.append(plan_candidates(scene, candidates, r, params, tick))
+        if r == 0 and (valid := sum(a.makespan is not None for a in attempts[0])) < params.min_valid:
+            skipped = Skipped(int(scene.seed or 0), space.count(), len(candidates), valid)
+            return SceneOutcome(job, candidates, space.count(), attempts, time.perf_counter() - t0, skipped)
+    return SceneOutcome(job, candidates, space.count(), attempts, time.perf_counter() - t0)
+
+
+_ticks: Any = None
+"""In a worker process: the queue its attempts are counted on."""
+
+
+def _init_worker(ticks: Any) -> None:
+    global _ticks
+    _ticks = ticks
+    ensure_compiled()
+
+
+def _plan_in_worker(job: SceneJob) -> SceneOutcome:
+    return plan_scene(job, lambda: _ticks.put(1))
+
+
+def _outcomes(
+    jobs: Iterator[SceneJob], workers: int, tick: Callable[[], None]
+) -> Iterator[SceneOutcome]:
+    """Each job's outcome, in job order. With several workers, up to ``workers`` scenes are planned at once
+    in processes of their own (each attempt still runs on one core, so its compute time means the same);
+    jobs are drawn only as workers free up, and whatever is still running when the caller stops is killed."""
+    if workers == 1:
+        ensure_compiled()
+        for job in jobs:
+            yield plan_scene(job, tick)
+        return
+    import multiprocessing
+    import queue as queue_module
+    from collections import deque
+
+    ctx = multiprocessing.get_context("spawn")
+    ticks = ctx.Queue()
+    pool = ctx.Pool(workers, initializer=_init_worker, initargs=(ticks,))
+    try:
+        pending: deque[Any] = deque()
+
+        def fill() -> None:
+            while len(pending) < workers and (job := next(jobs, None)) is not None:
+                pending.append(pool.apply_async(_plan_in_worker, (job,)))
+
+        fill()
+        while pending:
+            head = pending[0]
+            while not head.ready():
+                try:
+                    ticks.get(timeout=0.2)
+                    tick()
+                except queue_module.Empty:
+                    pass
+            pending.popleft()
+            outcome = head.get()
+            fill()
+            yield outcome
+    finally:
+        pool.terminate()
+        pool.join()
+
+
 def run(
     store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None
 ) -> Evaluation:
@@ -211,38 +306,31 @@ def run(
     if not models:
         raise InvalidInputError("no model to evaluate; train one first")
     ranker = Ranker(store)
-    ensure_compiled()
     done = 0
     runs: list[ConfigurationRun] = []
     skipped: list[Skipped] = []
-    for scene in held_out_scenes(store, params):
+
+    def tick() -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            total = (params.configs + len(skipped)) * params.repeats * params.candidates
+            progress(done, max(total, done), f"{len(runs)}/{params.configs} configurations planned"
+                     + (f" ({len(skipped)} skipped)" if skipped else ""))
+
+    jobs = (SceneJob(i, scene, params) for i, scene in enumerate(held_out_scenes(store, params)))
+    for outcome in _outcomes(jobs, params.workers, tick):
+        if outcome.skipped is not None:
+            skipped.append(outcome.skipped)
+            continue
+        scene, candidates = outcome.job.scene, outcome.candidates
+        predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
+        rng = np.random.default_rng([params.seed, outcome.job.index])
+        random_orders = [rng.permutation(len(candidates)) for _ in range(params.repeats)]
+        runs.append(ConfigurationRun(scene, candidates, outcome.space_size, outcome.attempts, predictions,
+                                     random_orders, outcome.planning_s))
         if len(runs) == params.configs:
             break
-        c = len(runs) + len(skipped)
-        space = sequence_space(scene, params.planner)
-        candidates = sample_candidates(space, params.candidates, params.seed + c)
-        total = done + params.repeats * (len(candidates) + (params.configs - len(runs) - 1) * params.candidates)
-        attempts: list[list[Attempt]] = []
-        t0 = time.perf_counter()
-        for r in range(params.repeats):
-
-            def step(r: int = r, total: int = total) -> None:
-                nonlocal done
-                done += 1
-                if progress is not None:
-                    progress(done, total, f"configuration {len(runs) + 1}/{params.configs}, repeat "
-                             f"{r + 1}/{params.repeats}" + (f" ({len(skipped)} skipped)" if skipped else ""))
-
-            attempts.append(plan_candidates(scene, candidates, r, params, step))
-            if r == 0 and (valid := sum(a.makespan is not None for a in attempts[0])) < params.min_valid:
-                skipped.append(Skipped(int(scene.seed or 0), space.count(), len(candidates), valid))
-                break
-        else:
-            predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
-            rng = np.random.default_rng([params.seed, c])
-            random_orders = [rng.permutation(len(candidates)) for _ in range(params.repeats)]
-            runs.append(ConfigurationRun(scene, candidates, space.count(), attempts, predictions, random_orders,
-                                         time.perf_counter() - t0))
     if len(runs) < params.configs:
         raise RetampError(
             f"found {len(runs)} of {params.configs} held-out {params.family!r} configurations with at least "
