@@ -69,3 +69,23 @@ def time_to_best(
         if makespan is not None and makespan <= best * (1.0 + tolerance):
             return total
     return None
+
+
+def pair_accuracy(predicted: ArrayLike, actual: ArrayLike, groups: ArrayLike) -> float:
+    """Share of the pairs of one group (configuration) with different actual values that the prediction orders
+    the same way (a tied prediction counts half), pooled over all groups; NaN when there is no such pair.
+    Unlike a median of per-group ρ it uses groups of two and does not jump with a handful of groups."""
+    p, y, g = (np.asarray(v) for v in (predicted, actual, groups))
+    agree = 0.0
+    pairs = 0
+    for group in np.unique(g):
+        rows = np.flatnonzero(g == group)
+        if len(rows) < 2:
+            continue
+        upper = np.triu_indices(len(rows), k=1)
+        dy = np.sign(y[rows][:, None] - y[rows][None, :])[upper]
+        dp = np.sign(p[rows][:, None] - p[rows][None, :])[upper]
+        differ = dy != 0
+        pairs += int(differ.sum())
+        agree += float(np.sum((dp * dy)[differ] > 0)) + 0.5 * float(np.sum(dp[differ] == 0))
+    return agree / pairs if pairs else math.nan

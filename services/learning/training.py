@@ -25,7 +25,7 @@ from services.learning.dataset import Split, TrainingData
 from services.learning.defaults import DISTILL_CANDIDATES, ENSEMBLE_MEMBERS
 from services.learning.features import columns, concat, encode
 from services.learning.model import Architecture, MakespanEnsemble, MakespanModel, MakespanNet
-from services.learning.rank_metrics import kendall, spearman
+from services.learning.rank_metrics import kendall, pair_accuracy, spearman
 from services.learning.scopes import is_unified
 from services.learning.targets import (
     OBJECTIVES,
@@ -157,6 +157,7 @@ def evaluate(net: MakespanModel, data: TrainingData) -> dict[str, float]:
     out["median_spearman"] = float(np.median(rhos)) if rhos else math.nan
     out["median_kendall"] = float(np.median(taus)) if taus else math.nan
     out["ranked_configurations"] = float(len(rhos))
+    out["pair_accuracy"] = pair_accuracy(predicted, data.makespans, data.groups)
     return out
 
 
