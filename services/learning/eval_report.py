@@ -13,6 +13,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
 
 from services.dataset.fsutil import write_durable
 from services.learning.evaluation import ORDERS, ConfigurationRun, EvalParams, Evaluation, ModelSummary
@@ -96,9 +97,10 @@ def write(
             {"configuration_id": r.scene.content_hash(), "seed": r.scene.seed, "robots": len(r.scene.robots),
              "objects": len(r.scene.objects), "space_size": r.space_size, "candidates": len(r.candidates),
              "valid_attempts": sum(a.makespan is not None for rep in r.attempts for a in rep),
-             "attempts": sum(len(rep) for rep in r.attempts)}
+             "attempts": sum(len(rep) for rep in r.attempts), "repeat_spearman": r.repeatability()}
             for r in runs
         ],
+        "median_repeat_spearman": _median([r.repeatability() for r in runs]),
         "models": {s.version: {"scope": s.scope, "objective": s.objective, "medians": s.medians(),
                                "per_configuration": s.per_configuration} for s in summaries},
         "goals": goals(summaries),
@@ -146,7 +148,8 @@ def report_md(summary: dict[str, Any]) -> str:
             f"| {_f(d['time_to_best_s_predicted'])} | {_f(d['time_to_best_s_original'])} "
             f"| {_f(d['time_to_best_s_random'])} | {_f(d['speedup_of_medians'])} |"
         )
-    lines += ["", "## Goals", ""]
+    lines += ["", "The planner's own repeatability (median over configurations of ρ between one repeat's makespans "
+              f"and the median of the others'): {_f(summary['median_repeat_spearman'])}.", "", "## Goals", ""]
     for version, g in summary["goals"].items():
         lines.append(f"- `{version}`: " + ", ".join(f"{k}: {_yes(v)}" for k, v in g.items()))
     lines += ["", "Time-to-best: compute time until a plan within 1 % of the repeat's best makespan is found, the "
@@ -176,6 +179,11 @@ def _yes(v: Any) -> str:
 
 def _ge(x: float, goal: float) -> bool | None:
     return None if math.isnan(x) else x >= goal
+
+
+def _median(values: list[float]) -> float:
+    kept = [v for v in values if not math.isnan(v)]
+    return float(np.median(kept)) if kept else math.nan
 
 
 def _num(x: float) -> float:

@@ -102,6 +102,21 @@ class ConfigurationRun:
                 out[i] = float(np.median(values))
         return out
 
+    def repeatability(self) -> float:
+        """How well one repeat's makespans rank the candidates by the others': the median over repeats of ρ
+        between a repeat's valid makespans and the median of the other repeats' (NaN with one repeat). A
+        model is compared with the median over all repeats, so this says how much of a low ρ is the planner's
+        own scatter rather than the model."""
+        rhos = []
+        for r in range(len(self.attempts)):
+            mine = np.array([np.nan if (m := a.makespan) is None else float(m) for a in self.attempts[r]])
+            others = ConfigurationRun(self.scene, self.candidates, self.space_size,
+                                      self.attempts[:r] + self.attempts[r + 1 :], {}, []).planned()
+            both = ~np.isnan(mine) & ~np.isnan(others)
+            if len(self.attempts) > 1 and both.sum() >= 3 and not math.isnan(rho := spearman(mine[both], others[both])):
+                rhos.append(rho)
+        return float(np.median(rhos)) if rhos else math.nan
+
     def order(self, name: str, repeat: int, version: str | None = None) -> np.ndarray:
         if name == "predicted":
             assert version is not None

@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, replace
 from typing import Any
 
 import pytest
 
 from retamp.errors import InvalidInputError
+from schemas import Sequence, Task
 from schemas.records import ModelRecord
 from services.dataset.store import DatasetStore
-from services.learning.evaluation import EvalParams, Evaluation, run
+from services.learning.evaluation import Attempt, ConfigurationRun, EvalParams, Evaluation, run
+from services.planning.warmup import compile_scene
 
+SCENE = compile_scene()
+FOUR = [Sequence(tasks=(Task(type="pick", object=o, robots=(r,)),)) for o in "ab" for r in ("vacuum", "gripper")]
 PARAMS = EvalParams(family="conveyor", configs=2, candidates=3, repeats=2, sequence_budget_s=2.0, min_valid=2)
 
 
@@ -39,3 +44,17 @@ def test_two_workers_plan_the_same_configurations_as_one(store: DatasetStore, mo
 def test_workers_out_of_range_are_refused() -> None:
     with pytest.raises(InvalidInputError, match=r"workers is 0; allowed range is \[1, 64\]"):
         replace(PARAMS, workers=0)
+
+
+def test_repeatability_compares_each_repeat_with_the_median_of_the_others() -> None:
+    def attempts(*makespans: int | None) -> list[Attempt]:
+        return [Attempt(m, 0.1) for m in makespans]
+
+    same = [attempts(10, 20, 30, 40), attempts(11, 21, 29, 41), attempts(10, 22, 31, 39)]
+    run_ = ConfigurationRun(SCENE, FOUR, 4, same, {}, [])
+    assert run_.repeatability() == pytest.approx(1.0)
+    shuffled = [attempts(10, 20, 30, 40), attempts(40, 30, 20, 10), attempts(10, 20, 30, 40)]
+    # repeat 0 against the median of (reversed, same): ties of two; repeat 1 against 0 and 2: ρ = −1
+    assert ConfigurationRun(SCENE, FOUR, 4, shuffled, {}, []).repeatability() < 0.5
+    assert math.isnan(ConfigurationRun(SCENE, FOUR, 4, same[:1], {}, []).repeatability())
+    assert math.isnan(ConfigurationRun(SCENE, FOUR, 4, [attempts(10, None, None, 40)] * 2, {}, []).repeatability())
