@@ -36,7 +36,7 @@ def evaluate(
     from services.dataset.store import open_store
     from services.learning import eval_report, registry
     from services.learning.errors import NoActiveModelError
-    from services.learning.evaluation import EvalParams, run, summarise, training_facts
+    from services.learning.evaluation import EvalParams, run, summarise, summarise_baseline, training_facts
     from services.learning.jsonable import json_safe
 
     settings = settings_for(data)
@@ -73,6 +73,7 @@ def evaluate(
         "family": family,
         "skipped_configurations": len(evaluation.skipped),
         "models": {s.version: {"objective": s.objective, **s.medians()} for s in summaries},
+        "baseline": summarise_baseline(evaluation.runs).medians(),
         "goals": eval_report.goals(summaries),
         "files": [str(f) for f in files],
     }))

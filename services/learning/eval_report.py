@@ -16,7 +16,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from services.dataset.fsutil import write_durable
-from services.learning.evaluation import ORDERS, ConfigurationRun, EvalParams, Evaluation, ModelSummary
+from services.learning.baseline import BASELINE
+from services.learning.evaluation import (
+    ORDERS,
+    ConfigurationRun,
+    EvalParams,
+    Evaluation,
+    ModelSummary,
+    summarise_baseline,
+)
 from services.learning.jsonable import json_safe
 
 GOALS = {"spearman": 0.8, "kendall": 0.6, "speedup": 5.0, "unified_within": 0.10}
@@ -103,6 +111,8 @@ def write(
         "median_repeat_spearman": _median([r.repeatability() for r in runs]),
         "models": {s.version: {"scope": s.scope, "objective": s.objective, "medians": s.medians(),
                                "per_configuration": s.per_configuration} for s in summaries},
+        "baseline": {"name": BASELINE, "medians": (base := summarise_baseline(runs)).medians(),
+                     "per_configuration": base.per_configuration},
         "goals": goals(summaries),
         "training": training,
     }
@@ -142,12 +152,8 @@ def report_md(summary: dict[str, Any]) -> str:
               "speedup (random/predicted) |",
               "|---|---|---|---|---|---|---|---|---|"]
     for version, m in summary["models"].items():
-        d = m["medians"]
-        lines.append(
-            f"| `{version}` | {m['objective']} | {_f(d['spearman'])} | {_f(d['kendall'])} | {_f(d['top1_regret'])} "
-            f"| {_f(d['time_to_best_s_predicted'])} | {_f(d['time_to_best_s_original'])} "
-            f"| {_f(d['time_to_best_s_random'])} | {_f(d['speedup_of_medians'])} |"
-        )
+        lines.append(_row(f"`{version}`", m["objective"], m["medians"]))
+    lines.append(_row("baseline: `span` proxy, untrained", "–", summary["baseline"]["medians"]))
     lines += ["", "The planner's own repeatability (median over configurations of ρ between one repeat's makespans "
               f"and the median of the others'): {_f(summary['median_repeat_spearman'])}.", "", "## Goals", ""]
     for version, g in summary["goals"].items():
@@ -156,6 +162,14 @@ def report_md(summary: dict[str, Any]) -> str:
               "median over repeats, then over configurations. ρ and τ compare predictions with each candidate's "
               "median planned makespan over repeats (candidates never planned left out).", ""]
     return "\n".join(lines)
+
+
+def _row(label: str, objective: str, d: dict[str, float]) -> str:
+    return (
+        f"| {label} | {objective} | {_f(d['spearman'])} | {_f(d['kendall'])} | {_f(d['top1_regret'])} "
+        f"| {_f(d['time_to_best_s_predicted'])} | {_f(d['time_to_best_s_original'])} "
+        f"| {_f(d['time_to_best_s_random'])} | {_f(d['speedup_of_medians'])} |"
+    )
 
 
 def _skipped_md(skipped: list[dict[str, Any]], min_valid: int) -> list[str]:

@@ -9,10 +9,11 @@ are then replayed over that repeat's outcomes: each order is the same planner ru
 visited in another order, so the three Makespan–Time curves of a repeat differ only by the order (a paired
 comparison). Random orders are drawn per repeat.
 
-Per configuration and model: Spearman ρ and Kendall τ-b between the predicted makespans and the planned
-ones (the median over repeats of each candidate's valid plans; candidates never planned are left out),
-top-1 regret (the planned makespan of the predicted-best candidate over the best), and per order the
-time-to-best: compute time until a plan within 1 % of the repeat's best makespan is found.
+Per configuration and model (and the untrained ``span`` baseline, :mod:`services.learning.baseline`):
+Spearman ρ and Kendall τ-b between the predicted makespans and the planned ones (the median over repeats
+of each candidate's valid plans; candidates never planned are left out), top-1 regret (the planned
+makespan of the predicted-best candidate over the best), and per order the time-to-best: compute time
+until a plan within 1 % of the repeat's best makespan is found.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from retamp.errors import InvalidInputError, RetampError
 from schemas import SceneConfig, Sequence
 from schemas.records import ConfigurationRecord, ModelRecord
 from services.dataset.store import DatasetStore
+from services.learning.baseline import BASELINE, span_proxy
 from services.learning.candidates import sample_candidates, sequence_space
 from services.learning.rank_metrics import kendall, spearman, time_to_best, top1_regret
 from services.learning.ranking import Ranker
@@ -340,6 +342,7 @@ def run(
             continue
         scene, candidates = outcome.job.scene, outcome.candidates
         predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
+        predictions[BASELINE] = span_proxy(scene, candidates)
         rng = np.random.default_rng([params.seed, outcome.job.index])
         random_orders = [rng.permutation(len(candidates)) for _ in range(params.repeats)]
         runs.append(ConfigurationRun(scene, candidates, outcome.space_size, outcome.attempts, predictions,
@@ -374,12 +377,17 @@ class ModelSummary:
 
 
 def summarise(runs: list[ConfigurationRun], models: list[ModelRecord]) -> list[ModelSummary]:
-    out = []
-    for m in models:
-        s = ModelSummary(m.version, m.scope, m.objective)
-        s.per_configuration = [{"configuration_id": r.scene.content_hash(), **r.metrics(m.version)} for r in runs]
-        out.append(s)
+    out = [ModelSummary(m.version, m.scope, m.objective) for m in models]
+    for s in out:
+        s.per_configuration = [{"configuration_id": r.scene.content_hash(), **r.metrics(s.version)} for r in runs]
     return out
+
+
+def summarise_baseline(runs: list[ConfigurationRun]) -> ModelSummary:
+    """The same measures for the order by the ``span`` proxy (:mod:`services.learning.baseline`)."""
+    s = ModelSummary(BASELINE, "baseline", "none")
+    s.per_configuration = [{"configuration_id": r.scene.content_hash(), **r.metrics(BASELINE)} for r in runs]
+    return s
 
 
 def training_facts(store: DatasetStore, record: ModelRecord) -> dict[str, Any]:

@@ -73,6 +73,8 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     assert set(summary["models"][version]["medians"]) >= {"spearman", "kendall", "top1_regret",
                                                           "time_to_best_s_predicted", "time_to_best_s_random"}
     assert summary["training"][version]["plans"] == 4 * 32
+    assert set(summary["baseline"]["medians"]) == set(summary["models"][version]["medians"])
+    assert "baseline: `span` proxy" in (out / "report.md").read_text()
     assert "Training data" in (out / "report.md").read_text()
     assert list(out.glob("makespan_config0_*.png"))
 
