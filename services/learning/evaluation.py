@@ -276,7 +276,8 @@ def _outcomes(
 ) -> Iterator[SceneOutcome]:
     """Each job's outcome, in job order. With several workers, up to ``workers`` scenes are planned at once
     in processes of their own (each attempt still runs on one core, so its compute time means the same);
-    jobs are drawn only as workers free up, and whatever is still running when the caller stops is killed."""
+    a free worker takes the next job while an earlier one still runs (at most ``2 × workers`` outcomes wait
+    to be taken), and whatever is still running when the caller stops is killed."""
     if workers == 1:
         ensure_compiled()
         for job in jobs:
@@ -291,24 +292,20 @@ def _outcomes(
     pool = ctx.Pool(workers, initializer=_init_worker, initargs=(ticks,))
     try:
         pending: deque[Any] = deque()
-
-        def fill() -> None:
-            while len(pending) < workers and (job := next(jobs, None)) is not None:
-                pending.append(pool.apply_async(_plan_in_worker, (job,)))
-
-        fill()
-        while pending:
-            head = pending[0]
-            while not head.ready():
-                try:
-                    ticks.get(timeout=0.2)
-                    tick()
-                except queue_module.Empty:
-                    pass
-            pending.popleft()
-            outcome = head.get()
-            fill()
-            yield outcome
+        while True:
+            while (sum(not p.ready() for p in pending) < workers and len(pending) < 2 * workers
+                   and (following := next(jobs, None)) is not None):
+                pending.append(pool.apply_async(_plan_in_worker, (following,)))
+            if not pending:
+                break
+            if pending[0].ready():
+                yield pending.popleft().get()
+                continue
+            try:
+                ticks.get(timeout=0.2)
+                tick()
+            except queue_module.Empty:
+                pass
     finally:
         pool.terminate()
         pool.join()
