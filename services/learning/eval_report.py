@@ -63,6 +63,40 @@ def makespan_figure(run: ConfigurationRun, version: str, title: str, path: Path)
     return path
 
 
+def ranking_figure(summaries: list[ModelSummary], title: str, path: Path) -> Path:
+    """Per held-out configuration, each model's (and the baseline's) Spearman ρ, left, and time-to-best in
+    predicted order beside random order's, right (log scale): one look says where a model beats chance and
+    the untrained proxy, and where it does not."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4.8))
+    n = len(summaries[0].per_configuration) if summaries else 0
+    x = np.arange(n)
+    width = 0.8 / max(1, len(summaries))
+    for j, s in enumerate(summaries):
+        rho = [m["spearman"] for m in s.per_configuration]
+        ttb = [m["time_to_best_s_predicted"] for m in s.per_configuration]
+        left.bar(x + j * width, [_nan(v) for v in rho], width, label=s.version)
+        right.plot(x, [_nan(v) for v in ttb], "o-", label=f"{s.version} (predicted order)")
+    if summaries:
+        random = [m["time_to_best_s_random"] for m in summaries[0].per_configuration]
+        right.plot(x, [_nan(v) for v in random], "k--", marker="s", label="random order")
+    left.axhline(GOALS["spearman"], color="grey", linestyle=":", linewidth=1)
+    left.set(title="(a) Spearman ρ, predicted vs planned", xlabel="held-out configuration", ylabel="ρ",
+             ylim=(-1.05, 1.05), xticks=x + 0.4 - width / 2, xticklabels=[str(i) for i in x])
+    right.set(title="(b) time to a plan within 1 % of the best", xlabel="held-out configuration",
+              ylabel="compute time (s)", yscale="log", xticks=x)
+    for ax in (left, right):
+        ax.grid(alpha=0.3)
+    left.legend(fontsize=7)
+    right.legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_durable(path, buf.getvalue())
+    return path
+
+
 def goals(summaries: list[ModelSummary]) -> dict[str, Any]:
     """Each model against the issue's goals; the unified model against the best scene model."""
     out: dict[str, Any] = {}
@@ -95,6 +129,9 @@ def write(
             title = (f"{params.family} configuration {i} ({len(run.scene.robots)} robots, {len(run.scene.objects)} "
                      f"objects), model {s.version} ({s.objective})")
             files.append(makespan_figure(run, s.version, title, out_dir / f"makespan_config{i}_{s.version}.png"))
+    base = summarise_baseline(runs)
+    held_out = f"{len(runs)} held-out configuration{'' if len(runs) == 1 else 's'}"
+    files.append(ranking_figure([*summaries, base], f"{params.family}: {held_out}", out_dir / "ranking.png"))
     summary = {
         "family": params.family,
         "params": params.__dict__,
@@ -111,7 +148,7 @@ def write(
         "median_repeat_spearman": _median([r.repeatability() for r in runs]),
         "models": {s.version: {"scope": s.scope, "objective": s.objective, "medians": s.medians(),
                                "per_configuration": s.per_configuration} for s in summaries},
-        "baseline": {"name": BASELINE, "medians": (base := summarise_baseline(runs)).medians(),
+        "baseline": {"name": BASELINE, "medians": base.medians(),
                      "per_configuration": base.per_configuration},
         "goals": goals(summaries),
         "training": training,
@@ -193,6 +230,10 @@ def _yes(v: Any) -> str:
 
 def _ge(x: float, goal: float) -> bool | None:
     return None if math.isnan(x) else x >= goal
+
+
+def _nan(x: Any) -> float:
+    return math.nan if x is None else float(x)
 
 
 def _median(values: list[float]) -> float:

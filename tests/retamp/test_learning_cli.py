@@ -76,7 +76,7 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     assert set(summary["baseline"]["medians"]) == set(summary["models"][version]["medians"])
     assert "baseline: `span` proxy" in (out / "report.md").read_text()
     assert "Training data" in (out / "report.md").read_text()
-    assert list(out.glob("makespan_config0_*.png"))
+    assert list(out.glob("makespan_config0_*.png")) and (out / "ranking.png").stat().st_size > 0
 
 
 def test_evaluate_replaces_configurations_with_too_few_valid_plans_and_says_when_none_are_left(
