@@ -65,7 +65,7 @@ def makespan_figure(run: ConfigurationRun, version: str, title: str, path: Path)
 
 def ranking_figure(summaries: list[ModelSummary], title: str, path: Path) -> Path:
     """Per held-out configuration, each model's (and the baseline's) Spearman ρ, left, and time-to-best in
-    predicted order beside random order's, right (log scale): one look says where a model beats chance and
+    its order beside random order's, right (log scale): one look says where a model beats chance and
     the untrained proxy, and where it does not."""
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4.8))
     n = len(summaries[0].per_configuration) if summaries else 0
@@ -75,7 +75,7 @@ def ranking_figure(summaries: list[ModelSummary], title: str, path: Path) -> Pat
         rho = [m["spearman"] for m in s.per_configuration]
         ttb = [m["time_to_best_s_predicted"] for m in s.per_configuration]
         left.bar(x + j * width, [_nan(v) for v in rho], width, label=s.version)
-        right.plot(x, [_nan(v) for v in ttb], "o-", label=f"{s.version} (predicted order)")
+        right.plot(x, [_nan(v) for v in ttb], "o-", label=f"in the order of {s.version}")
     if summaries:
         random = [m["time_to_best_s_random"] for m in summaries[0].per_configuration]
         right.plot(x, [_nan(v) for v in random], "k--", marker="s", label="random order")
@@ -132,6 +132,7 @@ def write(
     base = summarise_baseline(runs)
     held_out = f"{len(runs)} held-out configuration{'' if len(runs) == 1 else 's'}"
     files.append(ranking_figure([*summaries, base], f"{params.family}: {held_out}", out_dir / "ranking.png"))
+    repeatability = [r.repeatability() for r in runs]
     summary = {
         "family": params.family,
         "params": params.__dict__,
@@ -142,10 +143,10 @@ def write(
             {"configuration_id": r.scene.content_hash(), "seed": r.scene.seed, "robots": len(r.scene.robots),
              "objects": len(r.scene.objects), "space_size": r.space_size, "candidates": len(r.candidates),
              "valid_attempts": sum(a.makespan is not None for rep in r.attempts for a in rep),
-             "attempts": sum(len(rep) for rep in r.attempts), "repeat_spearman": r.repeatability()}
-            for r in runs
+             "attempts": sum(len(rep) for rep in r.attempts), "repeat_spearman": rep_rho}
+            for r, rep_rho in zip(runs, repeatability, strict=True)
         ],
-        "median_repeat_spearman": _median([r.repeatability() for r in runs]),
+        "median_repeat_spearman": _median(repeatability),
         "models": {s.version: {"scope": s.scope, "objective": s.objective, "medians": s.medians(),
                                "per_configuration": s.per_configuration} for s in summaries},
         "baseline": {"name": BASELINE, "medians": base.medians(),
