@@ -15,6 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from services.dataset.fsutil import write_durable
 from services.learning.jsonable import json_safe
@@ -73,10 +74,15 @@ def loss_figure(log: Sequence[StepLog], title: str, path: Path) -> Path:
         ax.set_title(label)
         ax.set_xlabel("step")
         ax.grid(alpha=0.3)
+    return save_png(fig, title, path, dpi=100)
+
+
+def save_png(fig: Figure, title: str, path: Path, dpi: int = 90) -> Path:
+    """Title, lay out, write the PNG durably (all at once: a reader never sees half of it) and close."""
     fig.suptitle(title)
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
+    fig.savefig(buf, format="png", dpi=dpi)
     plt.close(fig)
     write_durable(path, buf.getvalue())
     return path

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import math
 from pathlib import Path
@@ -17,6 +16,7 @@ import numpy as np
 
 from services.dataset.fsutil import write_durable
 from services.learning.baseline import BASELINE
+from services.learning.curves import save_png
 from services.learning.evaluation import (
     ORDERS,
     ConfigurationRun,
@@ -54,13 +54,7 @@ def makespan_figure(run: ConfigurationRun, version: str, title: str, path: Path)
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("cumulative compute time (ms)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_durable(path, buf.getvalue())
-    return path
+    return save_png(fig, title, path)
 
 
 def ranking_figure(summaries: list[ModelSummary], title: str, path: Path) -> Path:
@@ -88,13 +82,7 @@ def ranking_figure(summaries: list[ModelSummary], title: str, path: Path) -> Pat
         ax.grid(alpha=0.3)
     left.legend(fontsize=7)
     right.legend(fontsize=7)
-    fig.suptitle(title)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_durable(path, buf.getvalue())
-    return path
+    return save_png(fig, title, path)
 
 
 def goals(summaries: list[ModelSummary]) -> dict[str, Any]:
