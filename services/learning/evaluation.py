@@ -97,25 +97,22 @@ class ConfigurationRun:
 
     def planned(self) -> np.ndarray:
         """Per candidate, the median of its valid makespans over repeats (NaN when never valid)."""
-        out = np.full(len(self.candidates), np.nan)
-        for i in range(len(self.candidates)):
-            values = [float(m) for a in self.attempts if (m := a[i].makespan) is not None]
-            if values:
-                out[i] = float(np.median(values))
-        return out
+        return _median_makespans(self.attempts, len(self.candidates))
 
     def repeatability(self) -> float:
         """How well one repeat's makespans rank the candidates by the others': the median over repeats of ρ
         between a repeat's valid makespans and the median of the other repeats' (NaN with one repeat). A
         model is compared with the median over all repeats, so this says how much of a low ρ is the planner's
         own scatter rather than the model."""
+        if len(self.attempts) < 2:
+            return math.nan
+        n = len(self.candidates)
         rhos = []
         for r in range(len(self.attempts)):
-            mine = np.array([np.nan if (m := a.makespan) is None else float(m) for a in self.attempts[r]])
-            others = ConfigurationRun(self.scene, self.candidates, self.space_size,
-                                      self.attempts[:r] + self.attempts[r + 1 :], {}, []).planned()
+            mine = _median_makespans(self.attempts[r : r + 1], n)
+            others = _median_makespans(self.attempts[:r] + self.attempts[r + 1 :], n)
             both = ~np.isnan(mine) & ~np.isnan(others)
-            if len(self.attempts) > 1 and both.sum() >= 3 and not math.isnan(rho := spearman(mine[both], others[both])):
+            if both.sum() >= 3 and not math.isnan(rho := spearman(mine[both], others[both])):
                 rhos.append(rho)
         return float(np.median(rhos)) if rhos else math.nan
 
@@ -169,6 +166,16 @@ class ConfigurationRun:
         pr, rn = out["time_to_best_s_predicted"], out["time_to_best_s_random"]
         out["speedup_vs_random"] = rn / pr if pr and not math.isnan(pr) and not math.isnan(rn) else math.nan
         return out
+
+
+def _median_makespans(attempts: list[list[Attempt]], n: int) -> np.ndarray:
+    """Per candidate, the median of its valid makespans over the given repeats (NaN when never valid)."""
+    out = np.full(n, np.nan)
+    for i in range(n):
+        values = [float(m) for a in attempts if (m := a[i].makespan) is not None]
+        if values:
+            out[i] = float(np.median(values))
+    return out
 
 
 ProgressFn = Callable[[int, int, str], None]
