@@ -41,13 +41,16 @@ def kendall(a: ArrayLike, b: ArrayLike) -> float:
     x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     if len(x) < 2:
         return math.nan
-    dx = np.sign(x[:, None] - x[None, :])
-    dy = np.sign(y[:, None] - y[None, :])
-    upper = np.triu_indices(len(x), k=1)
-    sx, sy = dx[upper], dy[upper]
+    sx, sy = _pair_signs(x), _pair_signs(y)
     concordance = float(np.sum(sx * sy))
     denom = math.sqrt(float(np.sum(sx != 0)) * float(np.sum(sy != 0)))
     return math.nan if denom == 0.0 else concordance / denom
+
+
+def _pair_signs(x: np.ndarray) -> np.ndarray:
+    """sign(x_i − x_j) for every pair i < j, in ``np.triu_indices`` order."""
+    upper = np.triu_indices(len(x), k=1)
+    return np.sign(x[:, None] - x[None, :])[upper]
 
 
 def top1_regret(predicted: ArrayLike, actual: ArrayLike) -> float:
@@ -82,9 +85,7 @@ def pair_accuracy(predicted: ArrayLike, actual: ArrayLike, groups: ArrayLike) ->
         rows = np.flatnonzero(g == group)
         if len(rows) < 2:
             continue
-        upper = np.triu_indices(len(rows), k=1)
-        dy = np.sign(y[rows][:, None] - y[rows][None, :])[upper]
-        dp = np.sign(p[rows][:, None] - p[rows][None, :])[upper]
+        dy, dp = _pair_signs(y[rows]), _pair_signs(p[rows])
         differ = dy != 0
         pairs += int(differ.sum())
         agree += float(np.sum((dp * dy)[differ] > 0)) + 0.5 * float(np.sum(dp[differ] == 0))
