@@ -6,9 +6,10 @@ from dataclasses import asdict
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TaskID, TextColumn, TimeElapsedColumn
 
 from retamp.cli.common import DataOption, err_console, handle_errors, print_json, settings_for
+from retamp.cli.progress import LoggedProgress
 
 
 def candidates(
@@ -36,9 +37,9 @@ def candidates(
         all_params = [
             CandidateDataParams(f, configs, per_config, seed, sequence_budget_s, max_wall_s=max_wall_s) for f in family
         ]
-        with open_store(settings) as store, Progress(
+        with open_store(settings) as store, LoggedProgress(
             TextColumn("[bold]{task.fields[family]}"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("{task.description}"), TimeElapsedColumn(), console=err_console,
+            TextColumn("{task.description}"), TimeElapsedColumn(), label="candidates", console=err_console,
         ) as progress:
             for params in all_params:
                 bar = progress.add_task("", total=params.configs, family=params.family)

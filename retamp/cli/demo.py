@@ -22,9 +22,10 @@ from typing import Annotated, Any
 
 import httpx
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 
 from retamp.cli.common import DataOption, err_console, fail, print_json
+from retamp.cli.progress import LoggedProgress
 from retamp.cli.serve import stop
 
 START_TIMEOUT_S = 900.0
@@ -72,7 +73,7 @@ def follow_job(demo: Demo) -> None:
     deadline = time.monotonic() + JOB_TIMEOUT_S
     columns = (TextColumn("[bold]job"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
                TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True) as progress:
+    with LoggedProgress(*columns, label="job", console=err_console, transient=True) as progress:
         bar = progress.add_task("queued", total=None)
         while True:
             job = demo.call("GET", f"/jobs/{job_id}")

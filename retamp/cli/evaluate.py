@@ -7,9 +7,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from retamp.cli.common import DataOption, err_console, handle_errors, print_json, settings_for
+from retamp.cli.progress import LoggedProgress
 
 
 def evaluate(
@@ -55,9 +56,9 @@ def evaluate(
                     except NoActiveModelError:
                         continue
             training = {m.version: training_facts(store, m) for m in models}
-            with Progress(
+            with LoggedProgress(
                 TextColumn("[bold]evaluate"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
-                TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True,
+                TimeElapsedColumn(), TimeRemainingColumn(), label="evaluate", console=err_console, transient=True,
             ) as progress:
                 bar = progress.add_task("", total=None)
 

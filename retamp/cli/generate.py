@@ -6,9 +6,10 @@ from dataclasses import asdict
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 
 from retamp.cli.common import DataOption, err_console, handle_errors, print_json, settings_for
+from retamp.cli.progress import LoggedProgress
 from schemas import FAMILIES
 
 
@@ -36,9 +37,9 @@ def generate(
             family=family, configs=configs, drops=drops, plans=plans, depth=depth, seed=seed,
             budget_s=budget_s, robots=robots, objects=objects,
         )
-        with open_store(settings) as store, Progress(
+        with open_store(settings) as store, LoggedProgress(
             TextColumn("[bold]generate"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
-            TimeElapsedColumn(), console=err_console, transient=True,
+            TimeElapsedColumn(), label="generate", console=err_console, transient=True,
         ) as progress:
             bar = progress.add_task("", total=planned_units(params))
 

@@ -9,9 +9,10 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 from pydantic import ValidationError
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
 from retamp.cli.common import DataOption, err_console, handle_errors, print_json, read_json_file, settings_for
+from retamp.cli.progress import LoggedProgress
 from retamp.cli.scene import load_scene
 from schemas import Sequence
 
@@ -44,9 +45,9 @@ def plan(
         handle_errors(ValueError(f"unknown search {search!r}; known: greedy, random"))
     plans: list[dict[str, Any]] = []
     try:
-        with Progress(
+        with LoggedProgress(
             TextColumn("[bold]planning"), BarColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-            console=err_console, transient=True,
+            label="planning", console=err_console, transient=True,
         ) as progress:
             bar = progress.add_task("", total=max_plans)
             for attempt in plan_scene(scene, sequence, search, budget_s, max_plans, seed, planner):

@@ -6,9 +6,10 @@ import json
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 
 from retamp.cli.common import DataOption, err_console, handle_errors, print_json, settings_for
+from retamp.cli.progress import LoggedProgress
 from services.learning.defaults import DISTILL_CANDIDATES, ENSEMBLE_MEMBERS
 
 
@@ -50,9 +51,9 @@ def train(
         params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
                              weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members,
                              distill_candidates=distill)
-        with open_store(settings) as store, Progress(
+        with open_store(settings) as store, LoggedProgress(
             TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
-            TimeElapsedColumn(), console=err_console, transient=True,
+            TimeElapsedColumn(), label="train", console=err_console, transient=True,
         ) as progress:
             bar = progress.add_task("", total=None)
 
