@@ -122,24 +122,21 @@ def encode(
     padding = np.ones((len(seqs), MAX_TASKS), dtype=bool)
     robot_index = {r.id: i for i, r in enumerate(scene.robots)}
     object_index = {o.id: i for i, o in enumerate(scene.objects)}
-    b_idx, t_idx, kinds, first, second, objs = [], [], [], [], [], []
-    for b, seq in enumerate(seqs):
-        if not checked:
+    if not checked:
+        for seq in seqs:
             check_fits(scene, seq)
-        for i, task in enumerate(seq.tasks):
-            b_idx.append(b)
-            t_idx.append(i)
-            kinds.append(1.0 if task.type == "handover" else 0.0)
-            first.append(robot_index[task.robots[0]])
-            second.append(robot_index[task.robots[1]] if len(task.robots) == 2 else -1)
-            objs.append(object_index[task.object])
-    if not b_idx:
+    rows = [
+        (b, i, task.type == "handover", robot_index[task.robots[0]],
+         robot_index[task.robots[1]] if len(task.robots) == 2 else -1, object_index[task.object])
+        for b, seq in enumerate(seqs)
+        for i, task in enumerate(seq.tasks)
+    ]
+    if not rows:
         return SequenceFeatures(x, padding)
-    bi, ti = np.asarray(b_idx), np.asarray(t_idx)
-    r1, r2, ob = np.asarray(first), np.asarray(second), np.asarray(objs)
+    bi, ti, kind, r1, r2, ob = np.asarray(rows, dtype=np.int64).T
     has2 = r2 >= 0
     padding[bi, ti] = False
-    x[bi, ti, 0] = np.asarray(kinds, dtype=np.float32)
+    x[bi, ti, 0] = kind
     x[bi, ti, 1 + r1] = 1.0
     x[bi[has2], ti[has2], 1 + MAX_ROBOTS + r2[has2]] = 1.0
     x[bi, ti, 1 + 2 * MAX_ROBOTS + ob] = 1.0
