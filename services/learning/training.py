@@ -3,8 +3,9 @@
 Batches are drawn configuration by configuration (configurations shuffled, their plans kept together, then
 cut into batches), so the pairwise objective sees pairs of one configuration in every batch. RAdam carries
 a weight decay; with ``early_stop`` the weights kept are those of the test evaluation with the best median
-per-configuration Spearman ρ (ties: lower test MSE), and the metrics say at which step. The untrained
-weights are never kept, even where their ρ on a handful of test configurations happens to be the best.
+per-configuration Spearman ρ (the unified model: the mean of the families' medians; ties: lower test MSE),
+and the metrics say at which step. The untrained weights are never kept, even where their ρ on a handful of
+test configurations happens to be the best.
 Everything is seeded and runs on a fixed number of CPU threads, so a run is repeatable.
 """
 
@@ -147,16 +148,25 @@ def evaluate(net: MakespanModel, data: TrainingData) -> dict[str, float]:
     }
     predicted = unscale(y_hat, y_max).numpy()
     rhos, taus = [], []
+    by_family: dict[str, list[float]] = {}
     for g in np.unique(data.groups):
         rows = np.flatnonzero(data.groups == g)
         if len(rows) >= 3:
-            rhos.append(spearman(predicted[rows], data.makespans[rows]))
+            rho = spearman(predicted[rows], data.makespans[rows])
+            rhos.append(rho)
             taus.append(kendall(predicted[rows], data.makespans[rows]))
+            if data.scenes and not math.isnan(rho):
+                by_family.setdefault(data.scenes[g].family, []).append(rho)
     rhos = [r for r in rhos if not math.isnan(r)]
     taus = [t for t in taus if not math.isnan(t)]
     out["median_spearman"] = float(np.median(rhos)) if rhos else math.nan
     out["median_kendall"] = float(np.median(taus)) if taus else math.nan
     out["ranked_configurations"] = float(len(rhos))
+    for family, values in sorted(by_family.items()):
+        out[f"median_spearman_{family}"] = float(np.median(values))
+    out["family_balanced_spearman"] = (
+        float(np.mean([np.median(v) for v in by_family.values()])) if by_family else out["median_spearman"]
+    )
     out["pair_accuracy"] = pair_accuracy(predicted, data.makespans, data.groups)
     return out
 
@@ -322,8 +332,11 @@ def _fit(
 
 
 def _score(test: dict[str, float]) -> tuple[float, float]:
-    """Larger is better: median test ρ (−∞ when no configuration could be ranked), then −MSE."""
-    rho = test["median_spearman"]
+    """Larger is better: the family-balanced test ρ (−∞ when no configuration could be ranked), then −MSE.
+
+    For one family that is its median ρ; for the unified model the mean of the families' medians, so the
+    family with the most configurations does not choose the weights for all of them."""
+    rho = test["family_balanced_spearman"]
     return (-math.inf if math.isnan(rho) else rho, -test["mse"])
 
 

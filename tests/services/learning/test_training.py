@@ -146,3 +146,45 @@ def test_distillation_draws_candidates_of_the_training_configurations(generated:
     split = dataset.split(dataset.load(generated, "conveyor"), params.seed)
     facts = train(split, params).metrics["distilled"]
     assert facts["training_plans"] == len(split.train) and facts["drawn_candidates"] > 0
+
+
+def test_the_unified_selection_score_weighs_each_family_alike() -> None:
+    """Four conveyor configurations ranked right and one random configuration ranked backwards: the pooled
+    median says 1, the family-balanced score the mean of 1 and −1."""
+    import numpy as np
+    import torch
+
+    from services.learning.dataset import TrainingData
+    from services.learning.features import SequenceFeatures
+    from services.learning.training import _score, evaluate
+    from services.scenes.sampling import sample
+
+    class Fixed(torch.nn.Module):
+        """Predicts a given scaled makespan per row."""
+
+        def __init__(self, y: np.ndarray) -> None:
+            super().__init__()
+            self.y = torch.from_numpy(y)
+            self.y_max = torch.tensor(1000.0)
+
+        def forward(self, x: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
+            return self.y
+
+    makespans = np.tile(np.array([100.0, 200.0, 300.0], dtype=np.float32), 5)
+    groups = np.repeat(np.arange(5), 3)
+    scaled = makespans / 1000.0 * 2.0 - 1.0
+    scaled[12:] = scaled[12:][::-1].copy()
+    scenes = (*(sample("conveyor", i) for i in range(4)), sample("random", 0))
+    n = len(makespans)
+    data = TrainingData(
+        SequenceFeatures(np.zeros((n, 8, 3), dtype=np.float32), np.zeros((n, 8), dtype=bool)),
+        makespans, groups, tuple("r" for _ in range(n)), tuple(f"c{i}" for i in range(5)), {}, scenes,
+    )
+    out = evaluate(Fixed(scaled.astype(np.float32)), data)  # type: ignore[arg-type]
+    assert out["median_spearman"] == pytest.approx(1.0)
+    assert out["median_spearman_conveyor"] == pytest.approx(1.0)
+    assert out["median_spearman_random"] == pytest.approx(-1.0)
+    assert out["family_balanced_spearman"] == pytest.approx(0.0)
+    assert _score(out)[0] == pytest.approx(0.0)
+    one_family = evaluate(Fixed(scaled[:12].astype(np.float32)), data.subset(np.arange(12)))  # type: ignore[arg-type]
+    assert one_family["family_balanced_spearman"] == one_family["median_spearman"] == pytest.approx(1.0)
