@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Set as AbstractSet
 from typing import Literal
 
 from pydantic import Field, model_validator
@@ -48,8 +49,10 @@ class Sequence(Frozen):
 
     def check_fits(self, scene: SceneConfig) -> None:
         """Raise ``ValueError`` naming what does not fit when the sequence refers to unknown ids."""
-        robots = {r.id for r in scene.robots}
-        objects = {o.id for o in scene.objects}
+        self.check_ids({r.id for r in scene.robots}, {o.id for o in scene.objects})
+
+    def check_ids(self, robots: AbstractSet[str], objects: AbstractSet[str]) -> None:
+        """:meth:`check_fits` against a scene's robot and object ids (gathered once for many sequences)."""
         for i, t in enumerate(self.tasks):
             for r in t.robots:
                 if r not in robots:

@@ -56,18 +56,26 @@ def sample_candidates(space: SequenceSpace, n: int, seed: int = 0) -> list[Seque
     return [sequence_at(space, i) for i in picks]
 
 
-def check_covers(scene: SceneConfig, sequence: Sequence, pending: set[str] | None = None) -> None:
+def check_covers(
+    scene: SceneConfig, sequence: Sequence, pending: set[str] | None = None, holders: dict[str, str] | None = None
+) -> None:
     """A sequence must move exactly the objects not yet at their goal (``pending``, computed when not
-    given), each once."""
+    given), each once; an object held at the start (``holders``: object → robot) by the robot holding it."""
     pending = set(pending_objects(scene)) if pending is None else pending
+    holders = held_objects(scene) if holders is None else holders
     moved = {t.object for t in sequence.tasks}
     if moved != pending:
         raise InvalidInputError(
             f"it moves {sorted(moved)}; the configuration's objects still to move are {sorted(pending)}"
         )
     for t in sequence.tasks:
-        holder = scene.object(t.object).held_by
+        holder = holders.get(t.object)
         if holder is not None and t.robots[0] != holder:
             raise InvalidInputError(
                 f"object {t.object!r} is held by {holder!r}, so its task must start with {holder!r}"
             )
+
+
+def held_objects(scene: SceneConfig) -> dict[str, str]:
+    """Objects a robot holds at the start, and which robot."""
+    return {o.id: o.held_by for o in scene.objects if o.held_by is not None}

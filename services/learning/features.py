@@ -32,6 +32,7 @@ padded rows (PyTorch's ``src_key_padding_mask`` convention).
 from __future__ import annotations
 
 from collections.abc import Iterable
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,14 +161,21 @@ def encode(
     return SequenceFeatures(x, padding)
 
 
-def check_fits(scene: SceneConfig, sequence: Sequence) -> None:
-    """Raise :class:`InvalidInputError` naming what does not fit: unknown ids or too many tasks."""
+def check_fits(
+    scene: SceneConfig, sequence: Sequence, robots: AbstractSet[str] | None = None,
+    objects: AbstractSet[str] | None = None,
+) -> None:
+    """Raise :class:`InvalidInputError` naming what does not fit: unknown ids or too many tasks. ``robots``
+    and ``objects``: the scene's ids, when a caller checking many sequences has gathered them."""
     if len(sequence.tasks) > MAX_TASKS:
         raise InvalidInputError(f"a sequence has {len(sequence.tasks)} tasks; the model takes at most {MAX_TASKS}")
     if len(scene.robots) > MAX_ROBOTS or len(scene.objects) > MAX_OBJECTS:
         raise InvalidInputError(f"the model takes at most {MAX_ROBOTS} robots and {MAX_OBJECTS} objects")
     try:
-        sequence.check_fits(scene)
+        sequence.check_ids(
+            robots if robots is not None else {r.id for r in scene.robots},
+            objects if objects is not None else {o.id for o in scene.objects},
+        )
     except ValueError as exc:
         raise InvalidInputError(str(exc)) from None
 

@@ -18,7 +18,7 @@ from schemas import SceneConfig, Sequence
 from schemas.records import ModelRecord
 from services.dataset.store import DatasetStore
 from services.learning import registry
-from services.learning.candidates import check_covers, sample_candidates, sequence_space
+from services.learning.candidates import check_covers, held_objects, sample_candidates, sequence_space
 from services.learning.features import check_fits, columns, encode
 from services.learning.model import MakespanModel
 from services.learning.scopes import UNIFIED, check_scope, is_unified
@@ -121,11 +121,12 @@ class Ranker:
             sequences = sample_candidates(space, candidates, seed)
         elif not sequences:
             raise InvalidInputError("sequences is empty; give at least one, or leave it out to rank drawn candidates")
-        pending = set(pending_objects(scene))
+        pending, holders = set(pending_objects(scene)), held_objects(scene)
+        robots, objects = {r.id for r in scene.robots}, {o.id for o in scene.objects}
         for i, seq in enumerate(sequences):
             try:
-                check_fits(scene, seq)
-                check_covers(scene, seq, pending)
+                check_fits(scene, seq, robots, objects)
+                check_covers(scene, seq, pending, holders)
             except InvalidInputError as exc:
                 raise InvalidInputError(f"sequence {i} does not fit the configuration: {exc}") from None
         predicted = self.predict(record, scene, sequences, checked=True)

@@ -33,3 +33,20 @@ def test_samples_are_distinct_in_enumeration_order_and_seeded() -> None:
     assert sample_candidates(space, 50, seed=3) == picks
     assert sample_candidates(space, 50, seed=4) != picks
     assert len(sample_candidates(space, 10_00, seed=0)) == 1000
+
+
+def test_a_held_object_must_be_moved_by_its_holder() -> None:
+    import pytest
+
+    from retamp.errors import InvalidInputError
+    from schemas import Sequence, Task
+    from services.learning.candidates import check_covers, held_objects
+
+    scene: SceneConfig = f.scene(robots=2, objects=1)
+    held = scene.model_copy(update={"objects": [scene.objects[0].model_copy(update={"held_by": "r1"})]})
+    assert held_objects(scene) == {} and held_objects(held) == {"b0": "r1"}
+    by_r0 = Sequence(tasks=[Task(type="pick", robots=("r0",), object="b0")])
+    check_covers(scene, by_r0)
+    with pytest.raises(InvalidInputError, match="held by 'r1', so its task must start with 'r1'"):
+        check_covers(held, by_r0)
+    check_covers(held, Sequence(tasks=[Task(type="pick", robots=("r1",), object="b0")]), {"b0"}, {"b0": "r1"})
