@@ -3,6 +3,9 @@
 Beyond the figure: the feature standardisation (mean and std of the training rows) and the target scale
 Y_max are buffers, so one state dict is all a loaded model needs; and a learned position embedding is added
 to the tokens, since a sequence's order is its priority and an encoder without positions cannot see it.
+With ``prior_column`` (the derived makespan proxy ``span``), a learned linear function of that column is
+added before the head's Tanh: the network learns what the geometric proxy misses, and where it has learned
+little (weight decay keeps the correction small) it ranks like the proxy.
 """
 
 from __future__ import annotations
@@ -29,6 +32,9 @@ class Architecture:
     dropout: float = 0.1
     members: int = 1
     """Networks of this shape trained from different seeds whose outputs are averaged (1: a single one)."""
+    prior_column: int | None = None
+    """Input column whose standardised value, scaled and shifted by two learned numbers, is added to the
+    head's output before its Tanh (None: the head alone)."""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -65,8 +71,11 @@ class MakespanNet(nn.Module):
             nn.Linear(arch.head_hidden, arch.head_hidden),
             nn.ReLU(),
             nn.Linear(arch.head_hidden, 1),
-            nn.Tanh(),
         )
+        self.prior = nn.Linear(1, 1) if arch.prior_column is not None else None
+        if self.prior is not None:
+            nn.init.zeros_(self.prior.weight)
+            nn.init.zeros_(self.prior.bias)
 
     def set_normalisation(self, mean: Tensor, std: Tensor, y_max: float) -> None:
         """Standardise features by the training rows; a column constant there (std 0) is only centred."""
@@ -87,7 +96,10 @@ class MakespanNet(nn.Module):
         tokens = self.tokenizer(z) + self.position[:length]
         encoded = self.encoder(tokens, src_key_padding_mask=padding)
         pooled = (encoded * valid).sum(dim=1) / valid.sum(dim=1).clamp(min=1.0)
-        out: Tensor = self.head(pooled).squeeze(-1)
+        pre = self.head(pooled)
+        if self.prior is not None:
+            pre = pre + self.prior(z[:, 0, self.arch.prior_column].unsqueeze(-1))
+        out: Tensor = torch.tanh(pre).squeeze(-1)
         return out
 
 

@@ -62,6 +62,9 @@ class TrainParams:
     early_stop: bool = True
     with_derived: bool = True
     """Append the derived columns (per-robot loads and travel) to eq. 3.2's."""
+    span_prior: bool = True
+    """With the derived columns: the network corrects a learned linear function of the proxy ``span``
+    (:class:`~services.learning.model.Architecture` ``prior_column``) instead of predicting from nothing."""
     members: int = ENSEMBLE_MEMBERS
     """Networks trained on the same split from seeds ``seed``, ``seed + 1``, …, their outputs averaged."""
     distill_candidates: int = DISTILL_CANDIDATES
@@ -179,8 +182,9 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
     width = len(columns(is_unified(params.scope), params.with_derived))
     if split.train.features.x.shape[-1] != width:
         raise InvalidInputError(f"features have {split.train.features.x.shape[-1]} columns; scope needs {width}")
+    prior = columns(is_unified(params.scope), True).index("span") if params.with_derived and params.span_prior else None
     arch = Architecture(n_features=width, d_model=params.d_model, heads=params.heads, layers=params.layers,
-                        feedforward=2 * params.d_model)
+                        feedforward=2 * params.d_model, prior_column=prior)
     per_member = math.ceil(len(split.train) / params.batch_size) * params.epochs
     fits = []
     for m in range(params.members):
