@@ -1,7 +1,8 @@
 """Ranking candidate sequences of a configuration by predicted makespan, with the scope's active model.
 
-Loaded networks are cached per model version (a version's weights never change), so only the first request
-after a model swap pays the load; every candidate of a request goes through one batched forward pass.
+Loaded networks and their records are cached per model version (a version's weights never change), so a
+request asks the store only which version is active, and only the first request after a model swap pays the
+load; every candidate of a request goes through one batched forward pass.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from services.learning.targets import unscale
 from services.planning.sequences import pending_objects
 
 CACHED_MODELS = 4
+CACHED_RECORDS = 256
 DEFAULT_CANDIDATES = 100
 
 
@@ -66,7 +68,20 @@ class Ranker:
         self.store = store
         self.threads = threads if threads is not None else store.settings.rank_threads
         self._nets: OrderedDict[str, MakespanModel] = OrderedDict()
+        self._records: dict[str, ModelRecord] = {}
         self._lock = threading.Lock()
+
+    def record(self, version: str) -> ModelRecord:
+        """The registered model ``version`` (its scope, architecture and weights never change once stored)."""
+        with self._lock:
+            if version in self._records:
+                return self._records[version]
+        record = registry.get(self.store, version)
+        with self._lock:
+            if len(self._records) >= CACHED_RECORDS:
+                self._records.clear()
+            self._records[version] = record
+        return record
 
     def net(self, record: ModelRecord) -> MakespanModel:
         with self._lock:
@@ -110,7 +125,7 @@ class Ranker:
         ``version`` picks a registered model; by default the scope's active one.
         """
         scope = resolve_scope(scene, scope)
-        record = registry.get(self.store, version) if version is not None else registry.active(self.store, scope)
+        record = self.record(version if version is not None else registry.active_version(self.store, scope))
         if version is not None and record.scope != scope:
             raise InvalidInputError(f"model {version} has scope {record.scope!r}, not {scope!r}")
         enumerated = sequences is None

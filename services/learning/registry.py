@@ -120,6 +120,15 @@ def active(store: DatasetStore, scope: str) -> ModelRecord:
     return rows[0]
 
 
+def active_version(store: DatasetStore, scope: str) -> str:
+    """The version of the active model of ``scope`` (one small query: what a ranker asks on every request)."""
+    check_scope(scope)
+    version = store.index.scalar(select(models.c.version).where(models.c.scope == scope, models.c.active.is_(True)))
+    if version is None:
+        raise NoActiveModelError(scope)
+    return str(version)
+
+
 def latest(store: DatasetStore, scope: str) -> ModelRecord | None:
     """The most recently created model of ``scope``, active or not."""
     check_scope(scope)

@@ -50,3 +50,23 @@ def test_errors_name_what_is_wrong(store: DatasetStore, configs: list[Configurat
         ranker.rank(scene, [good, one_box])
     with pytest.raises(InvalidInputError, match="sequences is empty"):
         ranker.rank(scene, [])
+
+
+def test_one_ranker_follows_a_model_swap_and_can_rank_with_a_version_it_names(
+    store: DatasetStore, configs: list[ConfigurationRecord], model: ModelRecord
+) -> None:
+    from services.learning import registry
+    from services.learning.trainer import train_and_register
+    from services.learning.training import TrainParams
+    from tests.services.learning.conftest import TINY
+
+    scene = configs[0].scene_config()
+    seqs = factory.sequences(("r0", "r1"), ("b0", "b1"))
+    ranker = Ranker(store)
+    assert ranker.rank(scene, seqs).model_version == model.version
+    newer = train_and_register(store, TrainParams(scope="conveyor", **{**TINY, "seed": 7})).record  # type: ignore[arg-type]
+    assert newer.version != model.version
+    assert ranker.rank(scene, seqs).model_version == newer.version
+    assert ranker.rank(scene, seqs, version=model.version).model_version == model.version
+    registry.activate(store, model.version)
+    assert ranker.rank(scene, seqs).model_version == model.version
