@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from schemas import SceneConfig
-from services.kinematics.frames import ee_world
+from services.kinematics.frames import ee_world_batch
 from services.planning.task_plan import MEETING_RISE, SHOULDER_HEIGHT
 
 DERIVED_COLUMNS: tuple[str, ...] = (
@@ -40,8 +40,9 @@ DERIVED_COLUMNS: tuple[str, ...] = (
 def _points(scene: SceneConfig) -> tuple[NDArray[np.float64], int, int]:
     """Every place a tool goes: start and home tool positions, object starts and goals, handover points."""
     n_r, n_o = len(scene.robots), len(scene.objects)
-    starts = [ee_world(r, r.start_q)[:3, 3] for r in scene.robots]
-    homes = [ee_world(r, r.home)[:3, 3] for r in scene.robots]
+    ends = [ee_world_batch(r, (r.start_q, r.home))[:, :3, 3] for r in scene.robots]
+    starts = [e[0] for e in ends]
+    homes = [e[1] for e in ends]
     bases = np.asarray([r.base.pos for r in scene.robots], dtype=np.float64)
     meets = []
     for a in range(n_r):
