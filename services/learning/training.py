@@ -56,7 +56,7 @@ class TrainParams:
     evals_per_epoch: int = 5
     threads: int = DEFAULT_THREADS
     d_model: int = 128
-    layers: int = 2
+    layers: int = 1
     heads: int = 4
     weight_decay: float = 1e-4
     early_stop: bool = True
