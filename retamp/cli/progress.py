@@ -26,7 +26,8 @@ class LoggedProgress(Progress):
         self.label = label
         self.interval_s = interval_s
         self._logged: dict[TaskID, float] = {}
-        self._finished: set[TaskID] = set()
+        self._finished: dict[TaskID, float] = {}
+        """The total at which each task was logged as complete (a later, larger total goes on logging)."""
 
     def update(self, task_id: TaskID, **kwargs: Any) -> None:
         super().update(task_id, **kwargs)
@@ -35,12 +36,12 @@ class LoggedProgress(Progress):
         task = self._tasks[task_id]
         now = time.monotonic()
         finished = task.total is not None and task.completed >= task.total
-        if finished and task_id in self._finished:
+        if finished and self._finished.get(task_id) == task.total:
             return
         if finished or now - self._logged.get(task_id, -float("inf")) >= self.interval_s:
             self._logged[task_id] = now
-            if finished:
-                self._finished.add(task_id)
+            if finished and task.total is not None:
+                self._finished[task_id] = task.total
             self.console.print(log_line(self.label, task), highlight=False, markup=False, soft_wrap=True)
 
 

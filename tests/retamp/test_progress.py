@@ -45,3 +45,15 @@ def test_a_terminal_gets_rich_display_and_no_log_lines() -> None:
         bar = progress.add_task("", total=2)
         progress.update(bar, completed=1)
     assert "train 1/2" not in out.getvalue()
+
+
+def test_a_task_whose_total_grows_after_it_completed_goes_on_logging() -> None:
+    console, out = _console(terminal=False)
+    with LoggedProgress(BarColumn(), label="train", console=console, interval_s=3600) as progress:
+        bar = progress.add_task("", total=2)
+        progress.update(bar, completed=2, total=2)
+        progress.update(bar, completed=2, total=2)
+        progress.update(bar, completed=3, total=5)
+        progress.update(bar, completed=5, total=5)
+    lines = [line.split(",")[0] for line in out.getvalue().splitlines() if line.startswith("train")]
+    assert lines == ["train 2/2 (100 %)", "train 5/5 (100 %)"]
