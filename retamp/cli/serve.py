@@ -63,6 +63,7 @@ def serve(
 
     from api.app import check_settings, create_app
     from services.dataset.store import open_store
+    from services.learning.derived import warm_up
     from services.planning.warmup import ensure_compiled
     from workers.app import create_celery
     from workers.reconcile import Reconciler, resume_unfinished
@@ -86,6 +87,7 @@ def serve(
                       f"{workers} worker process(es), data in {settings.data}")
     with err_console.status("compiling the planner's kernels (minutes on a machine's first start, then seconds)"):
         ensure_compiled()  # the API samples scenes on the sphere model: compiled before the port opens
+        warm_up()  # and ranks with the derived features' kernel
     server = uvicorn.Server(uvicorn.Config(app, host=settings.api_host, port=settings.api_port, log_level="warning"))
     reconciler = Reconciler(settings, celery)
     reconciler.start()

@@ -26,6 +26,7 @@ load_max        the most tasks any one robot does in the sequence (same on every
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from schemas import SceneConfig
@@ -64,50 +65,81 @@ def derived(
     padding: NDArray[np.bool_],
 ) -> NDArray[np.float32]:
     """B×T×len(DERIVED_COLUMNS) from B×T robot and object indices (``r2`` −1 for a ``pick``; anything on
-    padded rows); zero on padded rows. Vectorised over the batch, one pass per task position."""
+    padded rows); zero on padded rows. Padded rows follow a sequence's tasks, as :func:`encode` lays them out."""
     B, T = padding.shape
     out = np.zeros((B, T, len(DERIVED_COLUMNS)), dtype=np.float32)
     if B == 0:
         return out
     pts, n_r, n_o = _points(scene)
     D = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
-    home, start, goal, meet0 = n_r, 2 * n_r, 2 * n_r + n_o, 2 * n_r + 2 * n_o
     bases = np.asarray([r.base.pos for r in scene.robots], dtype=np.float64)
-    base_to = np.linalg.norm(bases[:, None, :] - pts[None, start : meet0, :], axis=-1)  # R × 2O
-    rows = np.arange(B)
-    loc = np.tile(np.arange(n_r), (B, 1))
-    clock = np.zeros((B, n_r))
-    count = np.zeros((B, n_r))
-    for t in range(T):
-        active = ~padding[:, t]
-        if not active.any():
-            break
-        a = np.where(active, r1[:, t], 0)
-        hand = active & (r2[:, t] >= 0)
-        b = np.where(hand, r2[:, t], a)
-        o = np.where(active, obj[:, t], 0)
-        s, g, m = start + o, goal + o, meet0 + a * n_r + b
-        reach = D[loc[rows, a], s]
-        carry = np.where(hand, D[s, m], D[s, g])
-        to_meet = D[loc[rows, b], m]
-        d_pass = np.where(hand, to_meet + D[m, g], 0.0)
-        arrive_a = clock[rows, a] + reach + carry
-        handed = np.maximum(arrive_a, clock[rows, b] + to_meet)
-        clock_a = np.where(hand, handed, arrive_a)
-        clock_b = handed + D[m, g]
-        placer = np.where(hand, b, a)
-        cols = [reach, carry, d_pass, count[rows, a], np.where(hand, count[rows, b], 0.0), clock_a,
-                np.where(hand, clock_b, 0.0), base_to[a, o], base_to[placer, n_o + o]]
-        out[:, t, : len(cols)] = np.where(active[:, None], np.stack(cols, axis=1), 0.0)
-        upd = active
-        clock[rows[upd], a[upd]] = clock_a[upd]
-        loc[rows[upd], a[upd]] = np.where(hand, m, g)[upd]
-        count[rows[upd], a[upd]] += 1
-        clock[rows[hand], b[hand]] = clock_b[hand]
-        loc[rows[hand], b[hand]] = g[hand]
-        count[rows[hand], b[hand]] += 1
-    span = (clock + D[loc, home + np.arange(n_r)[None, :]]).max(axis=1)
-    valid = ~padding
-    out[..., -2] = np.where(valid, span[:, None], 0.0)
-    out[..., -1] = np.where(valid, count.max(axis=1)[:, None], 0.0)
+    base_to = np.linalg.norm(bases[:, None, :] - pts[None, 2 * n_r : 2 * n_r + 2 * n_o, :], axis=-1)  # R × 2O
+    _replay(D, base_to, n_r, n_o, np.ascontiguousarray(r1, dtype=np.int64), np.ascontiguousarray(r2, dtype=np.int64),
+            np.ascontiguousarray(obj, dtype=np.int64), np.ascontiguousarray(padding), out)
     return out
+
+
+def warm_up() -> None:
+    """Compile the replay kernel now (seconds on a machine's first start, then loaded from numba's cache), so a
+    server's first ranking request does not pay for it."""
+    from services.planning.warmup import compile_scene
+
+    one = np.zeros((1, 1), dtype=np.int64)
+    derived(compile_scene(), one, one - 1, one, np.zeros((1, 1), dtype=bool))
+
+
+@njit(cache=True)
+def _replay(  # pragma: no cover - compiled
+    D: NDArray[np.float64], base_to: NDArray[np.float64], n_r: int, n_o: int, r1: NDArray[np.int64],
+    r2: NDArray[np.int64], obj: NDArray[np.int64], padding: NDArray[np.bool_], out: NDArray[np.float32],
+) -> None:
+    """Each sequence replayed task by task into ``out`` (indices into ``D`` as :func:`_points` lays them out)."""
+    B, T = padding.shape
+    home, start, goal, meet0 = n_r, 2 * n_r, 2 * n_r + n_o, 2 * n_r + 2 * n_o
+    loc = np.empty(n_r, dtype=np.int64)
+    clock = np.empty(n_r)
+    count = np.empty(n_r)
+    for b in range(B):
+        for r in range(n_r):
+            loc[r] = r
+            clock[r] = 0.0
+            count[r] = 0.0
+        tasks = 0
+        for t in range(T):
+            if padding[b, t]:
+                break
+            tasks += 1
+            a, o = r1[b, t], obj[b, t]
+            hand = r2[b, t] >= 0
+            c = r2[b, t] if hand else a
+            s, g, m = start + o, goal + o, meet0 + a * n_r + c
+            reach = D[loc[a], s]
+            if hand:
+                carry = D[s, m]
+                to_meet = D[loc[c], m]
+                handed = max(clock[a] + reach + carry, clock[c] + to_meet)
+                out[b, t, 0], out[b, t, 1], out[b, t, 2] = reach, carry, to_meet + D[m, g]
+                out[b, t, 3], out[b, t, 4] = count[a], count[c]
+                out[b, t, 5], out[b, t, 6] = handed, handed + D[m, g]
+                out[b, t, 7], out[b, t, 8] = base_to[a, o], base_to[c, n_o + o]
+                clock[a], loc[a] = handed, m
+                clock[c], loc[c] = handed + D[m, g], g
+                count[a] += 1.0
+                count[c] += 1.0
+            else:
+                carry = D[s, g]
+                arrive = clock[a] + reach + carry
+                out[b, t, 0], out[b, t, 1], out[b, t, 2] = reach, carry, 0.0
+                out[b, t, 3], out[b, t, 4] = count[a], 0.0
+                out[b, t, 5], out[b, t, 6] = arrive, 0.0
+                out[b, t, 7], out[b, t, 8] = base_to[a, o], base_to[a, n_o + o]
+                clock[a], loc[a] = arrive, g
+                count[a] += 1.0
+        span = 0.0
+        load = 0.0
+        for r in range(n_r):
+            span = max(span, clock[r] + D[loc[r], home + r])
+            load = max(load, count[r])
+        for t in range(tasks):
+            out[b, t, 9] = span
+            out[b, t, 10] = load

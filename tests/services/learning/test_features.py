@@ -151,3 +151,10 @@ def test_derived_columns_tell_a_balanced_assignment_from_a_one_robot_one() -> No
     span, load = (len(SCENE_COLUMNS) + DERIVED_COLUMNS.index(c) for c in ("span", "load_max"))
     assert f.x[0, 0, load] == 2.0 and f.x[1, 0, load] == 1.0
     assert f.x[1, 0, span] < f.x[0, 0, span]
+
+
+def test_warm_up_compiles_the_replay_kernel() -> None:
+    from services.learning.derived import _replay, warm_up
+
+    warm_up()
+    assert len(_replay.signatures) >= 1
