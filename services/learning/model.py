@@ -27,8 +27,8 @@ class Architecture:
     d_model: int = 128
     heads: int = 4
     layers: int = 1
-    """Encoder layers: one, as in thesis §3.2.1 (a second ranked no better on held-out configurations and
-    doubled the cost of a forward pass)."""
+    """Encoder layers: one, as in thesis §3.2.1 (on held-out random configurations a second one ranked within
+    the spread between training seeds, and it doubles the cost of a forward pass)."""
     feedforward: int = 256
     head_hidden: int = 64
     dropout: float = 0.1
