@@ -47,8 +47,8 @@ class Settings(BaseSettings):
         default=2,
         ge=1,
         le=256,
-        description="torch threads of one ranking forward pass (100 candidates take ~3.7 ms on one core, ~2.4 ms "
-        "on two)",
+        description="torch threads of one ranking forward pass (two about halve it on a machine with two free "
+        "cores; bench/rank.py measures it)",
     )
     max_unit_attempts: int = Field(
         default=6,
