@@ -47,8 +47,8 @@ class Settings(BaseSettings):
         default=2,
         ge=1,
         le=256,
-        description="torch threads of one ranking forward pass (two about halve it on a machine with two free "
-        "cores; bench/rank.py measures it)",
+        description="torch threads of one ranking forward pass (two made it 1.6–2× faster than one on a machine "
+        "with two free cores; bench/rank.py measures it)",
     )
     max_unit_attempts: int = Field(
         default=6,
