@@ -4,8 +4,8 @@ Beyond the figure: the feature standardisation (mean and std of the training row
 Y_max are buffers, so one state dict is all a loaded model needs; and a learned position embedding is added
 to the tokens, since a sequence's order is its priority and an encoder without positions cannot see it.
 With ``prior_column`` (the derived makespan proxy ``span``), a learned linear function of that column is
-added before the head's Tanh: the network learns what the geometric proxy misses, and where it has learned
-little (weight decay keeps the correction small) it ranks like the proxy.
+added before the head's Tanh: the network learns what the geometric proxy misses, and where its correction
+is small it ranks like the proxy.
 """
 
 from __future__ import annotations
