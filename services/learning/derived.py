@@ -73,7 +73,8 @@ def derived(
     pts, n_r, n_o = _points(scene)
     D = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
     bases = np.asarray([r.base.pos for r in scene.robots], dtype=np.float64)
-    base_to = np.linalg.norm(bases[:, None, :] - pts[None, 2 * n_r : 2 * n_r + 2 * n_o, :], axis=-1)  # R × 2O
+    starts_and_goals = pts[2 * n_r : 2 * n_r + 2 * n_o]  # the object rows of _points
+    base_to = np.linalg.norm(bases[:, None, :] - starts_and_goals[None, :, :], axis=-1)  # R × 2O
     _replay(D, base_to, n_r, n_o, np.ascontiguousarray(r1, dtype=np.int64), np.ascontiguousarray(r2, dtype=np.int64),
             np.ascontiguousarray(obj, dtype=np.int64), np.ascontiguousarray(padding), out)
     return out
@@ -117,24 +118,20 @@ def _replay(  # pragma: no cover - compiled
             if hand:
                 carry = D[s, m]
                 to_meet = D[loc[c], m]
-                handed = max(clock[a] + reach + carry, clock[c] + to_meet)
-                out[b, t, 0], out[b, t, 1], out[b, t, 2] = reach, carry, to_meet + D[m, g]
-                out[b, t, 3], out[b, t, 4] = count[a], count[c]
-                out[b, t, 5], out[b, t, 6] = handed, handed + D[m, g]
-                out[b, t, 7], out[b, t, 8] = base_to[a, o], base_to[c, n_o + o]
-                clock[a], loc[a] = handed, m
-                clock[c], loc[c] = handed + D[m, g], g
-                count[a] += 1.0
-                count[c] += 1.0
+                done = max(clock[a] + reach + carry, clock[c] + to_meet)
+                d_pass, k2, clock2, placer = to_meet + D[m, g], count[c], done + D[m, g], c
             else:
                 carry = D[s, g]
-                arrive = clock[a] + reach + carry
-                out[b, t, 0], out[b, t, 1], out[b, t, 2] = reach, carry, 0.0
-                out[b, t, 3], out[b, t, 4] = count[a], 0.0
-                out[b, t, 5], out[b, t, 6] = arrive, 0.0
-                out[b, t, 7], out[b, t, 8] = base_to[a, o], base_to[a, n_o + o]
-                clock[a], loc[a] = arrive, g
-                count[a] += 1.0
+                done = clock[a] + reach + carry
+                d_pass, k2, clock2, placer = 0.0, 0.0, 0.0, a
+            out[b, t, 0], out[b, t, 1], out[b, t, 2] = reach, carry, d_pass
+            out[b, t, 3], out[b, t, 4], out[b, t, 5], out[b, t, 6] = count[a], k2, done, clock2
+            out[b, t, 7], out[b, t, 8] = base_to[a, o], base_to[placer, n_o + o]
+            clock[a], loc[a] = done, m if hand else g
+            count[a] += 1.0
+            if hand:
+                clock[c], loc[c] = clock2, g
+                count[c] += 1.0
         span = 0.0
         load = 0.0
         for r in range(n_r):
