@@ -125,7 +125,7 @@ def encode(
     object_index = {o.id: i for i, o in enumerate(scene.objects)}
     if not checked:
         for seq in seqs:
-            check_fits(scene, seq)
+            check_fits(scene, seq, robot_index.keys(), object_index.keys())
     rows = [
         (b, i, task.type == "handover", robot_index[task.robots[0]],
          robot_index[task.robots[1]] if len(task.robots) == 2 else -1, object_index[task.object])
@@ -172,10 +172,10 @@ def check_fits(
     if len(scene.robots) > MAX_ROBOTS or len(scene.objects) > MAX_OBJECTS:
         raise InvalidInputError(f"the model takes at most {MAX_ROBOTS} robots and {MAX_OBJECTS} objects")
     try:
-        sequence.check_ids(
-            robots if robots is not None else {r.id for r in scene.robots},
-            objects if objects is not None else {o.id for o in scene.objects},
-        )
+        if robots is None or objects is None:
+            sequence.check_fits(scene)
+        else:
+            sequence.check_ids(robots, objects)
     except ValueError as exc:
         raise InvalidInputError(str(exc)) from None
 
