@@ -165,10 +165,11 @@ def evaluate(net: MakespanModel, data: TrainingData) -> dict[str, float]:
     out["median_spearman"] = float(np.median(rhos)) if rhos else math.nan
     out["median_kendall"] = float(np.median(taus)) if taus else math.nan
     out["ranked_configurations"] = float(len(rhos))
-    for family, values in sorted(by_family.items()):
-        out[f"median_spearman_{family}"] = float(np.median(values))
+    family_medians = {family: float(np.median(values)) for family, values in sorted(by_family.items())}
+    for family, median in family_medians.items():
+        out[f"median_spearman_{family}"] = median
     out["family_balanced_spearman"] = (
-        float(np.mean([np.median(v) for v in by_family.values()])) if by_family else out["median_spearman"]
+        float(np.mean(list(family_medians.values()))) if family_medians else out["median_spearman"]
     )
     out["pair_accuracy"] = pair_accuracy(predicted, data.makespans, data.groups)
     return out
