@@ -1,4 +1,7 @@
-"""Typed dependencies of the routes: the settings, the dataset store, the task sender, the token check."""
+"""Typed dependencies of the routes: the settings, the dataset store, the task sender, the token check.
+
+They only read the app's state, so they are coroutines: FastAPI runs a plain function dependency in its
+thread pool, a hop per dependency per request that costs more than the dependency itself."""
 
 from __future__ import annotations
 
@@ -20,17 +23,17 @@ class Dispatcher(Protocol):
     def check(self) -> None: ...
 
 
-def get_settings_dep(request: Request) -> Settings:
+async def get_settings_dep(request: Request) -> Settings:
     settings: Settings = request.app.state.settings
     return settings
 
 
-def get_store(request: Request) -> DatasetStore:
+async def get_store(request: Request) -> DatasetStore:
     store: DatasetStore = request.app.state.store
     return store
 
 
-def get_dispatcher(request: Request) -> Dispatcher:
+async def get_dispatcher(request: Request) -> Dispatcher:
     dispatcher: Dispatcher = request.app.state.dispatcher
     return dispatcher
 
@@ -38,7 +41,7 @@ def get_dispatcher(request: Request) -> Dispatcher:
 _bearer = HTTPBearer(auto_error=False, description="RETAMP_API_TOKEN, for writes and admin operations")
 
 
-def require_token(
+async def require_token(
     request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
 ) -> None:
     """Writes and admin operations need ``Authorization: Bearer <RETAMP_API_TOKEN>``."""

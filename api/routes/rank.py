@@ -19,7 +19,7 @@ router = APIRouter(tags=["model"])
 _rankers: weakref.WeakKeyDictionary[DatasetStore, Ranker] = weakref.WeakKeyDictionary()
 
 
-def get_ranker(store: StoreDep) -> Ranker:
+async def get_ranker(store: StoreDep) -> Ranker:
     """One ranker (and its cache of loaded models) per open store, so per app."""
     ranker = _rankers.get(store)
     if ranker is None:
