@@ -1,8 +1,10 @@
 """Ranking candidate sequences of a configuration by predicted makespan, with the scope's active model.
 
-Loaded networks and their records are cached per model version (a version's weights never change), so a
-request asks the store only which version is active, and only the first request after a model swap pays the
-load; every candidate of a request goes through one batched forward pass.
+Loaded networks and their records are cached per model version (a version's weights never change), and
+the active version of a scope is cached until the index's change stamp moves (any commit), so a request
+asks the store only whether anything changed, and only the first request after a model swap pays the load;
+every candidate of a request goes through one batched forward pass, of the model's frozen graph
+(:mod:`services.learning.inference`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from services.dataset.store import DatasetStore
 from services.learning import registry
 from services.learning.candidates import check_covers, held_objects, sample_candidates, sequence_space
 from services.learning.features import check_fits, columns, encode
+from services.learning.inference import FrozenModel
 from services.learning.model import MakespanModel
 from services.learning.scopes import UNIFIED, check_scope, is_unified
 from services.learning.targets import unscale
@@ -67,9 +70,28 @@ class Ranker:
     def __init__(self, store: DatasetStore, threads: int | None = None) -> None:
         self.store = store
         self.threads = threads if threads is not None else store.settings.rank_threads
-        self._nets: OrderedDict[str, MakespanModel] = OrderedDict()
+        self._nets: OrderedDict[str, FrozenModel] = OrderedDict()
         self._records: dict[str, ModelRecord] = {}
+        self._active: dict[str, tuple[int, str]] = {}
         self._lock = threading.Lock()
+
+    def active_version(self, scope: str) -> str:
+        """The active model version of ``scope``, as of the last commit to the index.
+
+        The stamp is read before the query, so a commit between the two can only make the cached entry
+        look older than it is (the next request asks again), never newer.
+        """
+        stamp = self.store.index.change_stamp()
+        if stamp is not None:
+            with self._lock:
+                cached = self._active.get(scope)
+            if cached is not None and cached[0] == stamp:
+                return cached[1]
+        version = registry.active_version(self.store, scope)
+        if stamp is not None:
+            with self._lock:
+                self._active[scope] = (stamp, version)
+        return version
 
     def record(self, version: str) -> ModelRecord:
         """The registered model ``version`` (its scope, architecture and weights never change once stored)."""
@@ -84,22 +106,27 @@ class Ranker:
         return record
 
     def net(self, record: ModelRecord) -> MakespanModel:
+        """The loaded model of ``record`` (as trained: the eager network)."""
+        return self.frozen(record).net
+
+    def frozen(self, record: ModelRecord) -> FrozenModel:
+        """The loaded model of ``record`` with its frozen graphs, which rank."""
         with self._lock:
             if record.version in self._nets:
                 self._nets.move_to_end(record.version)
                 return self._nets[record.version]
-        net = registry.load(self.store, record)
+        frozen = FrozenModel(registry.load(self.store, record))
         with self._lock:
-            self._nets[record.version] = net
+            frozen = self._nets.setdefault(record.version, frozen)
             while len(self._nets) > CACHED_MODELS:
                 self._nets.popitem(last=False)
-        return net
+        return frozen
 
     def predict(
         self, record: ModelRecord, scene: SceneConfig, sequences: list[Sequence], checked: bool = False
     ) -> np.ndarray:
         """Predicted makespans (steps) of ``sequences`` in one forward pass (``checked``: they are known to fit)."""
-        net = self.net(record)
+        net = self.frozen(record)
         unified = is_unified(record.scope)
         with_derived = net.arch.n_features == len(columns(unified, True))
         features = encode(scene, sequences, unified, with_derived, checked=checked)
@@ -125,7 +152,7 @@ class Ranker:
         ``version`` picks a registered model; by default the scope's active one.
         """
         scope = resolve_scope(scene, scope)
-        record = self.record(version if version is not None else registry.active_version(self.store, scope))
+        record = self.record(version if version is not None else self.active_version(scope))
         if version is not None and record.scope != scope:
             raise InvalidInputError(f"model {version} has scope {record.scope!r}, not {scope!r}")
         enumerated = sequences is None

@@ -199,3 +199,22 @@ def test_an_infeasible_configuration_is_stored_without_plans(store: DatasetStore
     assert store.write_unit([g1], []) is None
     assert not store.get_configuration(g1.configuration_id).feasible
     assert store.stats().infeasible_configurations == 1
+
+
+def test_the_change_stamp_moves_with_every_commit_and_only_then(store: DatasetStore) -> None:
+    stamp = store.index.change_stamp()
+    if store.index.engine.dialect.name != "sqlite":
+        assert stamp is None  # no cheap probe: caches ask the index itself
+        return
+    assert stamp is not None and store.index.change_stamp() == stamp
+    _count(store, ConfigurationRecord)  # a read commits nothing
+    assert store.index.change_stamp() == stamp
+    cfg, entries = _unit()
+    store.write_unit([cfg], entries)
+    moved = store.index.change_stamp()
+    assert moved != stamp
+    plans = _count(store, PlanRecord)
+    with DatasetStore(store.settings) as other:  # another engine on the same file, as another process has
+        other.write_unit([cfg], [f.entry(cfg, 5, makespan=30, seed=3)])
+    assert _count(store, PlanRecord) == plans + 1
+    assert store.index.change_stamp() not in (stamp, moved)

@@ -70,3 +70,23 @@ def test_one_ranker_follows_a_model_swap_and_can_rank_with_a_version_it_names(
     assert ranker.rank(scene, seqs, version=model.version).model_version == model.version
     registry.activate(store, model.version)
     assert ranker.rank(scene, seqs).model_version == model.version
+
+
+def test_the_active_version_is_asked_again_only_after_a_commit(
+    store: DatasetStore, configs: list[ConfigurationRecord], model: ModelRecord, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from services.learning import registry
+
+    scene = configs[0].scene_config()
+    seqs = factory.sequences(("r0", "r1"), ("b0", "b1"))
+    asked: list[str] = []
+    query = registry.active_version
+    monkeypatch.setattr(registry, "active_version", lambda s, scope: asked.append(scope) or query(s, scope))
+    ranker = Ranker(store)
+    for _ in range(3):
+        assert ranker.rank(scene, seqs).model_version == model.version
+    assert asked == ["conveyor"]
+    with DatasetStore(store.settings) as other:  # another engine on the same index, as another process has
+        registry.activate(other, model.version)
+    assert ranker.rank(scene, seqs).model_version == model.version
+    assert asked == ["conveyor", "conveyor"]
