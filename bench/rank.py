@@ -2,8 +2,12 @@
 
 Prints one JSON object: ``rank100_p50_ms`` / ``rank100_p99_ms`` (``Ranker.rank`` with 100 given sequences:
 checks, features, one forward pass, sort), ``http_rank100_p50_ms`` (the same request as ``POST /rank``
-against the app served by uvicorn on a free local port, JSON both ways), and, as baselines measured in
-the same process, ``encode100_p50_ms`` (features alone) and ``forward100_p50_ms`` (the network alone).
+against the app served by uvicorn on a free local port, from a client of the standard library on one
+kept-alive connection sending a body encoded once: the latency of the service, reading the whole answer),
+``http_httpx_rank100_p50_ms`` (the same with httpx encoding the body on every request: what a Python
+client script sees; the two clients alternate request by request), and, as baselines measured in
+the same process, ``encode100_p50_ms`` (features alone), ``forward100_p50_ms`` (the network alone, its
+frozen graph as ranking runs it) and ``forward100_eager_p50_ms`` (the same network as trained, eager).
 
 The model is the active ``conveyor`` model of ``--data``. When there is none (a clean data folder), the
 benchmark first generates a tiny dataset with the real pipeline (planner, drops, store) and trains a
@@ -79,15 +83,16 @@ def _scene_and_sequences() -> tuple[Any, list[Any]]:
     return scene, sample_candidates(space, 100, seed=0)
 
 
+def _timed_once(fn: Any) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return (time.perf_counter() - t0) * 1000.0
+
+
 def _timed(fn: Any, n: int) -> np.ndarray:
     for _ in range(5):
         fn()
-    out = np.empty(n)
-    for i in range(n):
-        t0 = time.perf_counter()
-        fn()
-        out[i] = (time.perf_counter() - t0) * 1000.0
-    return out
+    return np.array([_timed_once(fn) for _ in range(n)])
 
 
 def _free_port() -> int:
@@ -96,7 +101,9 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _http(data: Path, body: dict[str, Any], n: int) -> np.ndarray:
+def _http(data: Path, body: dict[str, Any], n: int) -> tuple[np.ndarray, np.ndarray]:
+    import http.client
+
     import httpx
     import uvicorn
 
@@ -113,16 +120,34 @@ def _http(data: Path, body: dict[str, Any], n: int) -> np.ndarray:
         if time.monotonic() > deadline:
             raise RuntimeError("uvicorn did not start within 30 s")
         time.sleep(0.05)
+    encoded = json.dumps(body).encode()
+    headers = {"content-type": "application/json"}
+    lean = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
     try:
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30) as client:
 
-            def post() -> None:
+            def post_lean() -> None:
+                lean.request("POST", "/rank", encoded, headers)
+                res = lean.getresponse()
+                answer = res.read()
+                if res.status != 200:
+                    raise RuntimeError(f"POST /rank answered {res.status}: {answer.decode()}")
+
+            def post_httpx() -> None:
                 res = client.post("/rank", json=body)
                 if res.status_code != 200:
                     raise RuntimeError(f"POST /rank answered {res.status_code}: {res.text}")
 
-            return _timed(post, n)
+            for _ in range(5):
+                post_lean()
+                post_httpx()
+            lean_ms, httpx_ms = np.empty(n), np.empty(n)
+            for i in range(n):
+                lean_ms[i] = _timed_once(post_lean)
+                httpx_ms[i] = _timed_once(post_httpx)
+            return lean_ms, httpx_ms
     finally:
+        lean.close()
         server.should_exit = True
         thread.join(timeout=10)
 
@@ -149,27 +174,30 @@ def main() -> None:
         with DatasetStore(Settings(data=data)) as store:
             ranker = Ranker(store)
             record = registry.active(store, SCOPE)
-            net = ranker.net(record)
+            frozen = ranker.frozen(record)
             rank_ms = _timed(lambda: ranker.rank(scene, sequences), n)
             encode_ms = _timed(lambda: encode(scene, sequences, False), n)
             f = encode(scene, sequences, False)
             x, pad = torch.from_numpy(f.x), torch.from_numpy(f.padding)
 
-            def forward() -> None:
+            def forward(net: Any) -> None:
                 with torch.inference_mode():
                     net(x, pad)
 
-            forward_ms = _timed(forward, n)
+            forward_ms = _timed(lambda: forward(frozen), n)
+            eager_ms = _timed(lambda: forward(frozen.net), n)
         body = {"configuration": scene.model_dump(mode="json"),
                 "sequences": [s.model_dump(mode="json") for s in sequences], "scope": SCOPE}
-        http_ms = _http(data, body, n // 2)
+        http_ms, httpx_ms = _http(data, body, n // 2)
     out = {
         "rank100_p50_ms": round(float(np.percentile(rank_ms, 50)), 3),
         "rank100_p99_ms": round(float(np.percentile(rank_ms, 99)), 3),
         "http_rank100_p50_ms": round(float(np.percentile(http_ms, 50)), 3),
         "http_rank100_p99_ms": round(float(np.percentile(http_ms, 99)), 3),
+        "http_httpx_rank100_p50_ms": round(float(np.percentile(httpx_ms, 50)), 3),
         "encode100_p50_ms": round(float(np.percentile(encode_ms, 50)), 3),
         "forward100_p50_ms": round(float(np.percentile(forward_ms, 50)), 3),
+        "forward100_eager_p50_ms": round(float(np.percentile(eager_ms, 50)), 3),
         "http_over_in_process": round(float(np.median(http_ms) / np.median(rank_ms)), 2),
         "repetitions": n,
         "sequences": len(sequences),

@@ -19,6 +19,11 @@ from torch import Tensor, nn
 from services.learning.features import MAX_TASKS
 
 
+def kept_rows(padding: Tensor) -> int:
+    """Rows a forward pass keeps: up to the longest sequence of the batch (at least one)."""
+    return max(1, int((~padding).sum(dim=1).max()))
+
+
 @dataclass(frozen=True)
 class Architecture:
     """The shape of a network; stored with the model so its weights can be loaded again."""
@@ -91,7 +96,7 @@ class MakespanNet(nn.Module):
         Rows past the longest sequence of the batch are all padding and masked anyway, so they are cut
         before the encoder (same result, less work).
         """
-        length = max(1, int((~padding).sum(dim=1).max()))
+        length = kept_rows(padding)
         x, padding = x[:, :length], padding[:, :length]
         valid = (~padding).unsqueeze(-1).to(x.dtype)
         z = (x - self.feature_mean) / self.feature_std * valid
