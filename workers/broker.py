@@ -12,8 +12,6 @@ own rather than two ORM queries inside a write lock, and a worker polls every :d
 
 from __future__ import annotations
 
-import os
-import sqlite3
 import time
 from pathlib import Path
 from queue import Empty
@@ -25,6 +23,7 @@ from sqlalchemy import create_engine, event
 from sqlalchemy.engine import make_url
 
 from retamp.settings import Settings
+from services.dataset.db import CommitWatch
 
 SCHEME = "retamp-sqlite"
 BROKER_FILE = "broker.sqlite"
@@ -38,8 +37,8 @@ SQLITE_BUSY_TIMEOUT_S = 30.0
 class EmbeddedChannel(sqla.Channel):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._watch: sqlite3.Connection | None = None
-        self._watch_pid = 0
+        database = make_url(self.connection.client.hostname).database
+        self._watch = CommitWatch(database or ":memory:", SQLITE_BUSY_TIMEOUT_S)
         self._empty: dict[str, tuple[int, float]] = {}
         """Per queue: the data version and the time at which a real query last found it empty."""
 
@@ -48,17 +47,8 @@ class EmbeddedChannel(sqla.Channel):
         event.listen(engine, "connect", _pragmas)
         return engine
 
-    def _data_version(self) -> int:
-        """SQLite's count of commits by other connections to the broker file, as this channel's watcher sees it."""
-        if self._watch is None or self._watch_pid != os.getpid():  # a connection is not carried over a fork
-            database = make_url(self.connection.client.hostname).database
-            self._watch = sqlite3.connect(database or ":memory:", timeout=SQLITE_BUSY_TIMEOUT_S,
-                                          check_same_thread=False)
-            self._watch_pid = os.getpid()
-        return int(self._watch.execute("PRAGMA data_version").fetchone()[0])
-
     def _get(self, queue: str, timeout: Any = None) -> Any:
-        version = self._data_version()  # read before the query: a commit after it changes it
+        version = self._watch.version()  # read before the query: a commit after it changes it
         seen = self._empty.get(queue)
         if seen is not None and seen[0] == version and time.monotonic() - seen[1] < FULL_POLL_S:
             raise Empty()
@@ -69,9 +59,7 @@ class EmbeddedChannel(sqla.Channel):
             raise
 
     def close(self) -> None:
-        if self._watch is not None and self._watch_pid == os.getpid():
-            self._watch.close()
-        self._watch = None
+        self._watch.close()
         super().close()
 
 

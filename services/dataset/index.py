@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sqlite3
-import threading
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, TypeVar
@@ -14,7 +12,7 @@ from sqlalchemy.engine import Connection
 
 from schemas.records import Record
 from services.dataset import migrate
-from services.dataset.db import make_engine, writer
+from services.dataset.db import CommitWatch, make_engine, writer
 from services.dataset.errors import DatasetError
 from services.dataset.tables import from_row, table_of, to_row
 
@@ -32,8 +30,9 @@ class SqlIndex:
             raise DatasetError(f"index backend {engine.dialect.name!r} is not supported; use one of {BACKENDS}")
         self.engine = engine
         self._writer = writer(engine)
-        self._stamp_lock = threading.Lock()
-        self._stamp_conn: sqlite3.Connection | None = None
+        database = engine.url.database
+        on_file = engine.dialect.name == "sqlite" and bool(database) and database != ":memory:"
+        self._commits = CommitWatch(str(database)) if on_file else None
 
     @classmethod
     def from_url(cls, url: str) -> SqlIndex:
@@ -44,28 +43,18 @@ class SqlIndex:
         migrate.upgrade(self.engine)
 
     def dispose(self) -> None:
-        with self._stamp_lock:
-            if self._stamp_conn is not None:
-                self._stamp_conn.close()
-                self._stamp_conn = None
+        if self._commits is not None:
+            self._commits.close()
         self.engine.dispose()
 
     def change_stamp(self) -> int | None:
         """A number that changes whenever a transaction commits to the index, for caches of what it holds.
 
-        On SQLite: ``PRAGMA data_version`` of a connection of its own that never writes (SQLite changes it
-        on every commit of any other connection, other processes included); microseconds against a
-        query's fraction of a millisecond. None where there is no such probe (PostgreSQL, an in-memory
-        SQLite database): a cache must then ask the index itself.
+        On a SQLite file: its :class:`~services.dataset.db.CommitWatch` (microseconds against a query's
+        fraction of a millisecond). None where there is no such probe (PostgreSQL, an in-memory SQLite
+        database): a cache must then ask the index itself.
         """
-        database = self.engine.url.database
-        if self.engine.dialect.name != "sqlite" or not database or database == ":memory:":
-            return None
-        with self._stamp_lock:
-            if self._stamp_conn is None:
-                self._stamp_conn = sqlite3.connect(database, check_same_thread=False)
-            row = self._stamp_conn.execute("PRAGMA data_version").fetchone()
-        return int(row[0])
+        return None if self._commits is None else self._commits.version()
 
     @contextmanager
     def transaction(self) -> Iterator[Connection]:
