@@ -20,7 +20,6 @@ import warnings
 import torch
 from torch import Tensor
 
-from services.learning.features import MAX_TASKS
 from services.learning.model import Architecture, MakespanModel, kept_rows
 
 
@@ -47,14 +46,6 @@ class FrozenModel:
         graph = self._graphs.get(length) or self._trace(length, x, padding)
         out: Tensor = graph(x, padding)
         return out
-
-    def warm_up(self, lengths: range = range(1, MAX_TASKS + 1)) -> None:
-        """Trace the graphs of ``lengths`` now rather than on the first batch of each."""
-        width = self.arch.n_features
-        for length in lengths:
-            padding = torch.ones(2, MAX_TASKS, dtype=torch.bool)
-            padding[:, :length] = False
-            self._trace(length, torch.zeros(2, length, width), padding[:, :length])
 
     def _trace(self, length: int, x: Tensor, padding: Tensor) -> torch.jit.ScriptModule:
         with self._lock:

@@ -34,8 +34,3 @@ def test_frozen_graphs_match_the_eager_network() -> None:
         assert sorted(frozen._graphs) == [1, 3, MAX_TASKS]
         assert frozen.y_max is net.y_max and frozen.arch == net.arch
 
-
-def test_warm_up_traces_every_length() -> None:
-    frozen = FrozenModel(build_net(Architecture(n_features=5, d_model=8, heads=2, feedforward=16, head_hidden=4)))
-    frozen.warm_up()
-    assert sorted(frozen._graphs) == list(range(1, MAX_TASKS + 1))
