@@ -15,7 +15,7 @@ from retamp.cli.progress import LoggedProgress
 
 def evaluate(
     family: Annotated[str, typer.Option(help="scene family of the held-out configurations")],
-    out: Annotated[Path, typer.Option(help="folder for the figures, summary.json and report.md")],
+    out: Annotated[Path, typer.Option(help="folder for the figures, summary.json, report.md and outcomes.json")],
     configs: Annotated[int, typer.Option(min=1, help="held-out configurations")] = 5,
     candidates: Annotated[int, typer.Option(min=2, max=1000, help="candidate sequences per configuration")] = 100,
     repeats: Annotated[int, typer.Option(min=1, max=100, help="times every candidate is planned")] = 10,
@@ -31,11 +31,18 @@ def evaluate(
         int, typer.Option(min=1, max=64, help="processes planning configurations side by side (at most the free "
                           "cores: each attempt's compute time is measured on one core)")
     ] = 1,
+    replay: Annotated[
+        Path | None, typer.Option(help="rank the attempts of an earlier evaluation (its --out folder) with the given "
+                          "models instead of planning; its parameters replace the planning options")
+    ] = None,
     data: DataOption = None,
 ) -> None:
-    """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best."""
+    """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best.
+
+    With ``--replay``, nothing is planned: the earlier evaluation's attempts are ranked by the models."""
+    from retamp.errors import InvalidInputError
     from services.dataset.store import open_store
-    from services.learning import eval_report, registry
+    from services.learning import eval_outcomes, eval_report, registry
     from services.learning.errors import NoActiveModelError
     from services.learning.evaluation import EvalParams, run, summarise, summarise_baseline, training_facts
     from services.learning.jsonable import json_safe
@@ -45,6 +52,9 @@ def evaluate(
     try:
         params = EvalParams(family=family, configs=configs, candidates=candidates, repeats=repeats, seed=seed,
                             sequence_budget_s=sequence_budget_s, min_valid=min_valid, workers=workers)
+        replayed = eval_outcomes.read(replay) if replay is not None else None
+        if replayed is not None and replayed["params"].get("family") != family:
+            raise InvalidInputError(f"{replay} holds a {replayed['params'].get('family')!r} evaluation, not {family!r}")
         with open_store(settings) as store:
             if model:
                 models = [registry.get(store, v) for v in model]
@@ -65,7 +75,10 @@ def evaluate(
                 def show(done: int, total: int, detail: str) -> None:
                     progress.update(bar, completed=done, total=total, description=detail)
 
-                evaluation = run(store, params, models, show)
+                if replayed is not None:
+                    params, evaluation = eval_outcomes.replay(store, replayed, models)
+                else:
+                    evaluation = run(store, params, models, show)
             summaries = summarise(evaluation.runs, models)
             files = eval_report.write(out, params, evaluation, summaries, training, time.perf_counter() - started)
     except Exception as exc:

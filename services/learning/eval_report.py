@@ -1,11 +1,6 @@
 """What ``retamp evaluate`` writes: Makespan–Time and MinMakespan–Time figures (like thesis Fig. 4.3),
-``summary.json``, ``report.md`` and ``outcomes.json``, each file atomically.
-
-``outcomes.json`` holds what the measures are computed from, per configuration: the scene, the candidates,
-every attempt of every repeat (makespan or null, compute seconds), each model's predictions and the
-random orders. Any other measure, or another model's order, can be computed from it without planning
-again.
-"""
+``summary.json``, ``report.md`` and ``outcomes.json`` (:mod:`services.learning.eval_outcomes`), each file
+atomically."""
 
 from __future__ import annotations
 
@@ -21,6 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from services.dataset.fsutil import write_durable
+from services.learning import eval_outcomes
 from services.learning.baseline import BASELINE
 from services.learning.curves import save_png
 from services.learning.evaluation import (
@@ -154,28 +150,10 @@ def write(
     path = out_dir / "report.md"
     write_durable(path, report_md(summary).encode())
     files.append(path)
-    path = out_dir / "outcomes.json"
-    write_durable(path, (json.dumps(json_safe(outcomes(runs))) + "\n").encode())
+    path = out_dir / eval_outcomes.FILE
+    write_durable(path, (json.dumps(json_safe(eval_outcomes.to_json(params, evaluation))) + "\n").encode())
     files.append(path)
     return files
-
-
-def outcomes(runs: list[ConfigurationRun]) -> dict[str, Any]:
-    """The raw material of an evaluation (the module docstring says what it holds)."""
-    return {
-        "configurations": [
-            {
-                "configuration_id": r.scene.content_hash(),
-                "scene": r.scene.model_dump(mode="json"),
-                "space_size": r.space_size,
-                "candidates": [c.model_dump(mode="json") for c in r.candidates],
-                "attempts": [[{"makespan": a.makespan, "compute_s": a.compute_s} for a in rep] for rep in r.attempts],
-                "predictions": {version: p.tolist() for version, p in r.predictions.items()},
-                "random_orders": [o.tolist() for o in r.random_orders],
-            }
-            for r in runs
-        ]
-    }
 
 
 def report_md(summary: dict[str, Any]) -> str:

@@ -83,6 +83,19 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     assert len(run["attempts"]) == 1 and len(run["attempts"][0]) == len(run["candidates"])
     assert set(run["predictions"]) == {version, BASELINE} and len(run["predictions"][version]) == len(run["candidates"])
     assert sorted(run["random_orders"][0]) == list(range(len(run["candidates"])))
+    again = tmp_path / "again"
+    res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--replay", str(out), "--out", str(again),
+                              "--model", version, "--data", str(data)])
+    assert res.exit_code == 0, res.output
+    replayed = json.loads((again / "summary.json").read_text())
+    assert replayed["models"][version]["per_configuration"] == summary["models"][version]["per_configuration"]
+    assert replayed["params"] == summary["params"] and replayed["baseline"] == summary["baseline"]
+    res = runner.invoke(app, ["evaluate", "--family", "husky", "--replay", str(out), "--out", str(again),
+                              "--data", str(data)])
+    assert res.exit_code == 1 and "holds a 'conveyor' evaluation, not 'husky'" in _flat(res.output)
+    res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--replay", str(tmp_path), "--out", str(again),
+                              "--data", str(data)])
+    assert res.exit_code == 1 and "give the --out folder of an earlier retamp evaluate" in _flat(res.output)
 
 
 def test_evaluate_replaces_configurations_with_too_few_valid_plans_and_says_when_none_are_left(

@@ -1,0 +1,79 @@
+"""``outcomes.json``: what an evaluation's measures are computed from, and the evaluation rebuilt from it.
+
+Per configuration it holds the scene, the candidates, every attempt of every repeat (makespan or null,
+compute seconds), each model's predictions and the random orders; beside them the evaluation's parameters
+and the configurations it skipped. Planning is nearly all of an evaluation's cost, and the attempts do not
+depend on the models, so :func:`replay` ranks the same attempts with other models in seconds: a new model
+is compared with an old one on the very plans the old one was measured on.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from retamp.errors import InvalidInputError
+from schemas import SceneConfig, Sequence
+from schemas.records import ModelRecord
+from services.dataset.store import DatasetStore
+from services.learning.baseline import BASELINE, span_proxy
+from services.learning.evaluation import Attempt, ConfigurationRun, EvalParams, Evaluation, Skipped
+from services.learning.ranking import Ranker
+
+FILE = "outcomes.json"
+
+
+def to_json(params: EvalParams, evaluation: Evaluation) -> dict[str, Any]:
+    return {
+        "params": params.__dict__,
+        "skipped": [s.__dict__ for s in evaluation.skipped],
+        "configurations": [
+            {
+                "configuration_id": r.scene.content_hash(),
+                "scene": r.scene.model_dump(mode="json"),
+                "space_size": r.space_size,
+                "planning_s": r.planning_s,
+                "candidates": [c.model_dump(mode="json") for c in r.candidates],
+                "attempts": [[{"makespan": a.makespan, "compute_s": a.compute_s} for a in rep] for rep in r.attempts],
+                "predictions": {version: p.tolist() for version, p in r.predictions.items()},
+                "random_orders": [o.tolist() for o in r.random_orders],
+            }
+            for r in evaluation.runs
+        ],
+    }
+
+
+def read(folder: Path) -> dict[str, Any]:
+    """The outcomes of the evaluation written to ``folder``."""
+    path = folder / FILE
+    if not path.is_file():
+        raise InvalidInputError(f"{path} does not exist; give the --out folder of an earlier retamp evaluate")
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise InvalidInputError(f"{path} is not JSON: {exc}") from None
+    if not isinstance(doc, dict) or not {"params", "configurations"} <= doc.keys():
+        raise InvalidInputError(f"{path} is not an outcomes file of retamp evaluate (no params and configurations)")
+    return doc
+
+
+def replay(store: DatasetStore, doc: dict[str, Any], models: list[ModelRecord]) -> tuple[EvalParams, Evaluation]:
+    """The evaluation of ``doc`` with ``models``' predictions in place of the stored ones; nothing is planned."""
+    if not models:
+        raise InvalidInputError("no model to evaluate; train one first")
+    params = EvalParams(**doc["params"])
+    ranker = Ranker(store)
+    runs = []
+    for c in doc["configurations"]:
+        scene = SceneConfig.model_validate(c["scene"])
+        candidates = [Sequence.model_validate(s) for s in c["candidates"]]
+        attempts = [[Attempt(a["makespan"], a["compute_s"]) for a in rep] for rep in c["attempts"]]
+        predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
+        predictions[BASELINE] = span_proxy(scene, candidates)
+        orders = [np.asarray(o, dtype=np.int64) for o in c["random_orders"]]
+        runs.append(ConfigurationRun(scene, candidates, c["space_size"], attempts, predictions, orders,
+                                     c.get("planning_s", 0.0)))
+    return params, Evaluation(runs, [Skipped(**s) for s in doc.get("skipped", [])])
