@@ -39,7 +39,7 @@ def evaluate(
 ) -> None:
     """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best.
 
-    With ``--replay``, nothing is planned: the earlier evaluation's attempts are ranked by the models."""
+    With --replay, nothing is planned: the earlier evaluation's attempts are ranked by the models."""
     from retamp.errors import InvalidInputError
     from services.dataset.store import open_store
     from services.learning import eval_outcomes, eval_report, registry
