@@ -35,6 +35,10 @@ def train(
                           "mean, also fitted to this many drawn candidates per training configuration (0: register "
                           "the ensemble itself)")
     ] = DISTILL_CANDIDATES,
+    failures_last: Annotated[
+        bool, typer.Option("--failures-last", help="pairwise: rank the sequences the planner failed on after every "
+                           "success of their configuration")
+    ] = False,
     activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
     data: DataOption = None,
 ) -> None:
@@ -50,7 +54,7 @@ def train(
         check_scope(scope)
         params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
                              weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members,
-                             distill_candidates=distill)
+                             distill_candidates=distill, failures_last=failures_last)
         with open_store(settings) as store, LoggedProgress(
             TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
             TimeElapsedColumn(), label="train", console=err_console, transient=True,

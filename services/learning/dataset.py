@@ -22,7 +22,7 @@ from schemas.records import ConfigurationRecord, PlanFilter, PlanRecord
 from services.dataset.queries import MAX_PAGE
 from services.dataset.store import DatasetStore
 from services.dataset.tables import table_of
-from services.learning.features import SequenceFeatures, concat, encode
+from services.learning.features import MAX_TASKS, SequenceFeatures, columns, concat, encode
 from services.learning.scopes import families_of, is_unified
 
 TEST_FRACTION = 0.2
@@ -44,12 +44,23 @@ class TrainingData:
     """Successful plans per family."""
     scenes: tuple[SceneConfig, ...] = ()
     """The scene of each configuration (aligned with ``configuration_ids``; empty when not loaded)."""
+    failures: SequenceFeatures | None = None
+    """Sequences the planner failed on (failed or aborted) in configurations with a successful plan, when
+    loaded: slower than any success of their configuration, by the pairwise objective's lights."""
+    failure_groups: NDArray[np.int64] | None = None
+    """Configuration index of each failure."""
 
     def __len__(self) -> int:
         return len(self.makespans)
 
     def subset(self, rows: NDArray[np.int64]) -> TrainingData:
+        """The plans ``rows``, with the failures of their configurations."""
         fam: dict[str, int] = {}
+        failures, failure_groups = self.failures, self.failure_groups
+        if failures is not None and failure_groups is not None:
+            kept = np.flatnonzero(np.isin(failure_groups, self.groups[rows]))
+            failures = SequenceFeatures(failures.x[kept], failures.padding[kept])
+            failure_groups = failure_groups[kept]
         return TrainingData(
             SequenceFeatures(self.features.x[rows], self.features.padding[rows]),
             self.makespans[rows],
@@ -58,6 +69,8 @@ class TrainingData:
             self.configuration_ids,
             fam,
             self.scenes,
+            failures,
+            failure_groups,
         )
 
 
@@ -71,18 +84,27 @@ class Split:
     """What the split keeps on one side: ``root configuration`` or ``configuration``."""
 
 
-def successful_plans(store: DatasetStore, families: Iterable[str]) -> list[PlanRecord]:
-    """Every successful plan of ``families``, paged in the store's stable order."""
+FAILED_STATUSES = ("failed", "aborted")
+"""Statuses of a sequence the planner did not solve (``infeasible`` is a configuration's, not a sequence's)."""
+
+
+def plans_of(store: DatasetStore, families: Iterable[str], status: str) -> list[PlanRecord]:
+    """Every plan of ``families`` with ``status``, paged in the store's stable order."""
     plans: list[PlanRecord] = []
     for family in families:
         offset = 0
         while True:
-            page = store.list_plans(PlanFilter(family=family, status="success"), limit=MAX_PAGE, offset=offset)  # type: ignore[arg-type]
+            page = store.list_plans(PlanFilter(family=family, status=status), limit=MAX_PAGE, offset=offset)  # type: ignore[arg-type]
             plans += page
             if len(page) < MAX_PAGE:
                 break
             offset += MAX_PAGE
-    return [p for p in plans if p.makespan is not None]
+    return plans
+
+
+def successful_plans(store: DatasetStore, families: Iterable[str]) -> list[PlanRecord]:
+    """Every successful plan of ``families``, paged in the store's stable order."""
+    return [p for p in plans_of(store, families, "success") if p.makespan is not None]
 
 
 def _configurations(store: DatasetStore, ids: Iterable[str]) -> dict[str, ConfigurationRecord]:
@@ -123,9 +145,9 @@ def _roots(store: DatasetStore, configs: dict[str, ConfigurationRecord]) -> dict
     return roots
 
 
-def load(store: DatasetStore, scope: str, with_derived: bool = True) -> TrainingData:
+def load(store: DatasetStore, scope: str, with_derived: bool = True, with_failures: bool = False) -> TrainingData:
     """The successful plans of ``scope`` encoded for training (with the derived columns unless
-    ``with_derived`` is False)."""
+    ``with_derived`` is False; with the failures of their configurations when ``with_failures``)."""
     unified = is_unified(scope)
     plans = successful_plans(store, families_of(scope))
     if not plans:
@@ -152,6 +174,9 @@ def load(store: DatasetStore, scope: str, with_derived: bool = True) -> Training
         groups += [g] * len(group)
         row_roots += [roots[cid]] * len(group)
         families[scene.family] = families.get(scene.family, 0) + len(group)
+    failures, failure_groups = (
+        _failures(store, scope, config_ids, scenes, with_derived) if with_failures else (None, None)
+    )
     return TrainingData(
         concat(parts),
         np.asarray(makespans, dtype=np.float32),
@@ -160,7 +185,29 @@ def load(store: DatasetStore, scope: str, with_derived: bool = True) -> Training
         config_ids,
         families,
         tuple(scenes),
+        failures,
+        failure_groups,
     )
+
+
+def _failures(
+    store: DatasetStore, scope: str, config_ids: tuple[str, ...], scenes: list[SceneConfig], with_derived: bool
+) -> tuple[SequenceFeatures, NDArray[np.int64]]:
+    """The failed sequences of the configurations ``config_ids`` (ordered like them), encoded."""
+    index = {cid: g for g, cid in enumerate(config_ids)}
+    by_group: dict[int, list[Sequence]] = {}
+    for status in FAILED_STATUSES:
+        for p in plans_of(store, families_of(scope), status):
+            g = index.get(p.configuration_id)
+            if g is not None:
+                by_group.setdefault(g, []).append(p.sequence_model())
+    width = len(columns(is_unified(scope), with_derived))
+    parts = [SequenceFeatures(np.zeros((0, MAX_TASKS, width), np.float32), np.zeros((0, MAX_TASKS), bool))]
+    groups: list[int] = []
+    for g in sorted(by_group):
+        parts.append(encode(scenes[g], by_group[g], is_unified(scope), with_derived))
+        groups += [g] * len(by_group[g])
+    return concat(parts), np.asarray(groups, dtype=np.int64)
 
 
 def split(data: TrainingData, seed: int, test_fraction: float = TEST_FRACTION) -> Split:

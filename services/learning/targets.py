@@ -65,6 +65,18 @@ def pairwise(y_hat: Tensor, y: Tensor, groups: Tensor, y_max: float | Tensor) ->
     return torch.nn.functional.softplus(-gap[pairs]).mean()
 
 
+def failure_pairs(
+    y_hat: Tensor, groups: Tensor, failed_hat: Tensor, failed_groups: Tensor, y_max: float | Tensor
+) -> Tensor:
+    """The RankNet loss of :func:`pairwise` over pairs (success i, failure j) of one configuration, j taken as
+    the slower; zero when the batch holds no such pair."""
+    pairs = groups.unsqueeze(1) == failed_groups.unsqueeze(0)  # [i, j]: success i, failure j, same group
+    if not bool(pairs.any()):
+        return y_hat.sum() * 0.0
+    gap = (unscale(failed_hat, y_max).unsqueeze(0) - unscale(y_hat, y_max).unsqueeze(1)) / PAIR_SCALE_STEPS
+    return torch.nn.functional.softplus(-gap[pairs]).mean()
+
+
 def objective_loss(objective: str, y_hat: Tensor, y: Tensor, groups: Tensor, y_max: float | Tensor) -> Tensor:
     """What training minimises: MSE alone, or MSE plus the pairwise ranking loss (calibrated and ordered)."""
     loss = mse(y_hat, y)

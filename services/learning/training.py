@@ -30,8 +30,10 @@ from services.learning.rank_metrics import kendall, pair_accuracy, spearman
 from services.learning.scopes import is_unified
 from services.learning.targets import (
     OBJECTIVES,
+    PAIR_WEIGHT,
     avg_normalized,
     avg_scaled,
+    failure_pairs,
     mse,
     objective_loss,
     scale,
@@ -65,6 +67,10 @@ class TrainParams:
     span_prior: bool = True
     """With the derived columns: the network corrects a learned linear function of the proxy ``span``
     (:class:`~services.learning.model.Architecture` ``prior_column``) instead of predicting from nothing."""
+    failures_last: bool = False
+    """With the pairwise objective: the sequences the planner failed on, in configurations it also solved, are
+    pairs too, each slower than every success of its configuration (what the evaluation's time-to-best
+    pays for: a failed attempt's compute time buys no plan)."""
     members: int = ENSEMBLE_MEMBERS
     """Networks trained on the same split from seeds ``seed``, ``seed + 1``, …, their outputs averaged."""
     distill_candidates: int = DISTILL_CANDIDATES
@@ -88,6 +94,8 @@ class TrainParams:
             raise InvalidInputError(f"lr is {self.lr}; allowed range is (0, 1]")
         if self.d_model % self.heads:
             raise InvalidInputError(f"d_model {self.d_model} is not a multiple of heads {self.heads}")
+        if self.failures_last and self.objective != "pairwise":
+            raise InvalidInputError("failures_last needs the pairwise objective (a failure has no makespan to fit)")
 
 
 @dataclass(frozen=True)
@@ -240,12 +248,15 @@ _Inputs = tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]
 
 
 def _teacher_inputs(train_data: TrainingData, teacher: MakespanEnsemble, params: TrainParams) -> tuple[_Inputs, int]:
-    """The training rows and ``distill_candidates`` drawn candidates per training configuration, each labelled
-    with the teacher's prediction; and how many candidates were drawn."""
+    """The training rows (and failures, when loaded) and ``distill_candidates`` drawn candidates per training
+    configuration, each labelled with the teacher's prediction; and how many candidates were drawn."""
     from services.learning.candidates import sample_candidates, sequence_space
 
     parts = [train_data.features]
     groups = [train_data.groups]
+    if train_data.failures is not None and train_data.failure_groups is not None:
+        parts.append(train_data.failures)
+        groups.append(train_data.failure_groups)
     drawn = 0
     if train_data.scenes:
         for g in np.unique(train_data.groups).tolist():
@@ -263,6 +274,13 @@ def _teacher_inputs(train_data: TrainingData, teacher: MakespanEnsemble, params:
     with torch.no_grad():
         y = teacher(x, padding)
     return (x, padding, y, torch.from_numpy(np.concatenate(groups))), drawn
+
+
+def _failure_rows(data: TrainingData) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None:
+    if data.failures is None or data.failure_groups is None or not len(data.failure_groups):
+        return None
+    return (torch.from_numpy(data.failures.x), torch.from_numpy(data.failures.padding),
+            torch.from_numpy(data.failure_groups))
 
 
 @dataclass
@@ -289,6 +307,7 @@ def _fit(
     y_max = y_max_for(Y)
     net.set_normalisation(valid_rows.mean(dim=0), valid_rows.std(dim=0, correction=0), y_max)
     y = scale(Y, y_max)
+    failures = _failure_rows(split.train) if params.failures_last and inputs is None else None
     if inputs is not None:
         x, padding, y, groups = inputs
     optimizer = torch.optim.RAdam(net.parameters(), lr=params.lr, weight_decay=params.weight_decay,
@@ -306,8 +325,16 @@ def _fit(
         for rows_np in _batches(groups.numpy(), params.batch_size, rng):
             rows = torch.from_numpy(rows_np)
             net.train()
-            y_hat = net(x[rows], padding[rows])
-            loss = objective_loss(params.objective, y_hat, y[rows], groups[rows], y_max)
+            if failures is None:
+                y_hat = net(x[rows], padding[rows])
+                loss = objective_loss(params.objective, y_hat, y[rows], groups[rows], y_max)
+            else:
+                fx, fpad, fgroups = failures
+                f_rows = torch.from_numpy(np.flatnonzero(np.isin(fgroups.numpy(), groups[rows].numpy())))
+                both = net(torch.cat([x[rows], fx[f_rows]]), torch.cat([padding[rows], fpad[f_rows]]))
+                y_hat, failed_hat = both[: len(rows)], both[len(rows) :]
+                loss = objective_loss(params.objective, y_hat, y[rows], groups[rows], y_max)
+                loss = loss + PAIR_WEIGHT * failure_pairs(y_hat, groups[rows], failed_hat, fgroups[f_rows], y_max)
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
