@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import time
 from pathlib import Path
 from typing import Annotated
@@ -49,6 +50,8 @@ def evaluate(
 
     settings = settings_for(data)
     started = time.perf_counter()
+    # SIGTERM unwinds like Ctrl-C, so the planning processes of --workers are stopped with this one
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         params = EvalParams(family=family, configs=configs, candidates=candidates, repeats=repeats, seed=seed,
                             sequence_budget_s=sequence_budget_s, min_valid=min_valid, workers=workers)

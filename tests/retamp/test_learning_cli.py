@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 from fastapi.testclient import TestClient
@@ -154,3 +160,41 @@ def test_candidates_refuses_an_unknown_family_and_names_the_known_ones(tmp_path:
     result = runner.invoke(app, ["candidates", "--family", "kitchen", "--configs", "1", "--data", str(tmp_path)])
     assert result.exit_code != 0
     assert "kitchen" in _flat(result.output) and "conveyor" in _flat(result.output)
+
+
+def test_sigterm_stops_evaluate_and_its_planning_processes(tmp_path: Path) -> None:
+    data = _filled(tmp_path)
+    assert runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)]).exit_code == 0
+    log = tmp_path / "evaluate.log"
+    with log.open("wb") as sink:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "retamp.cli.main", "evaluate", "--family", "conveyor", "--configs", "4",
+             "--candidates", "100", "--repeats", "5", "--workers", "2", "--min-valid", "0",
+             "--out", str(tmp_path / "e"), "--data", str(data)],
+            stdout=subprocess.DEVNULL, stderr=sink,
+        )
+    children: list[int] = []
+    try:
+        deadline = time.monotonic() + 180
+        while not re.search(r"evaluate [1-9]\d*/", log.read_text()):  # the workers are planning
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.5)
+        children = _children(proc.pid)
+        assert len(children) >= 2
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=60)
+        deadline = time.monotonic() + 20
+        while any(Path(f"/proc/{c}").exists() for c in children) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not [c for c in children if Path(f"/proc/{c}").exists()], "planning processes outlived evaluate"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for c in children:
+            if Path(f"/proc/{c}").exists():
+                os.kill(c, signal.SIGKILL)
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True, check=False)
+    return [int(p) for p in out.stdout.split()]
