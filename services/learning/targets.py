@@ -58,11 +58,7 @@ def pairwise(y_hat: Tensor, y: Tensor, groups: Tensor, y_max: float | Tensor) ->
     Y_hat = unscale(y_hat, y_max)
     same = groups.unsqueeze(0) == groups.unsqueeze(1)
     slower = y.unsqueeze(0) > y.unsqueeze(1)  # [i, j]: j slower than i
-    pairs = same & slower
-    if not bool(pairs.any()):
-        return y_hat.sum() * 0.0
-    gap = (Y_hat.unsqueeze(0) - Y_hat.unsqueeze(1)) / PAIR_SCALE_STEPS
-    return torch.nn.functional.softplus(-gap[pairs]).mean()
+    return _ranknet(Y_hat.unsqueeze(0) - Y_hat.unsqueeze(1), same & slower, y_hat)
 
 
 def failure_pairs(
@@ -71,10 +67,16 @@ def failure_pairs(
     """The RankNet loss of :func:`pairwise` over pairs (success i, failure j) of one configuration, j taken as
     the slower; zero when the batch holds no such pair."""
     pairs = groups.unsqueeze(1) == failed_groups.unsqueeze(0)  # [i, j]: success i, failure j, same group
+    gap = unscale(failed_hat, y_max).unsqueeze(0) - unscale(y_hat, y_max).unsqueeze(1)
+    return _ranknet(gap, pairs, y_hat)
+
+
+def _ranknet(gap_steps: Tensor, pairs: Tensor, like: Tensor) -> Tensor:
+    """``softplus(−gap / PAIR_SCALE_STEPS)`` over ``pairs``, ``gap`` the predicted slower minus the faster in steps;
+    a zero that keeps ``like``'s graph when there is no pair."""
     if not bool(pairs.any()):
-        return y_hat.sum() * 0.0
-    gap = (unscale(failed_hat, y_max).unsqueeze(0) - unscale(y_hat, y_max).unsqueeze(1)) / PAIR_SCALE_STEPS
-    return torch.nn.functional.softplus(-gap[pairs]).mean()
+        return like.sum() * 0.0
+    return torch.nn.functional.softplus(-gap_steps[pairs] / PAIR_SCALE_STEPS).mean()
 
 
 def objective_loss(objective: str, y_hat: Tensor, y: Tensor, groups: Tensor, y_max: float | Tensor) -> Tensor:
