@@ -19,8 +19,15 @@ from retamp.errors import InvalidInputError
 from schemas import SceneConfig, Sequence
 from schemas.records import ModelRecord
 from services.dataset.store import DatasetStore
-from services.learning.baseline import BASELINE, span_proxy
-from services.learning.evaluation import Attempt, ConfigurationRun, EvalParams, Evaluation, Skipped
+from services.learning.evaluation import (
+    Attempt,
+    ConfigurationRun,
+    EvalParams,
+    Evaluation,
+    Skipped,
+    check_models,
+    predictions_of,
+)
 from services.learning.ranking import Ranker
 
 FILE = "outcomes.json"
@@ -62,8 +69,7 @@ def read(folder: Path) -> dict[str, Any]:
 
 def replay(store: DatasetStore, doc: dict[str, Any], models: list[ModelRecord]) -> tuple[EvalParams, Evaluation]:
     """The evaluation of ``doc`` with ``models``' predictions in place of the stored ones; nothing is planned."""
-    if not models:
-        raise InvalidInputError("no model to evaluate; train one first")
+    check_models(models)
     params = EvalParams(**doc["params"])
     ranker = Ranker(store)
     runs = []
@@ -71,8 +77,7 @@ def replay(store: DatasetStore, doc: dict[str, Any], models: list[ModelRecord]) 
         scene = SceneConfig.model_validate(c["scene"])
         candidates = [Sequence.model_validate(s) for s in c["candidates"]]
         attempts = [[Attempt(a["makespan"], a["compute_s"]) for a in rep] for rep in c["attempts"]]
-        predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
-        predictions[BASELINE] = span_proxy(scene, candidates)
+        predictions = predictions_of(ranker, models, scene, candidates)
         orders = [np.asarray(o, dtype=np.int64) for o in c["random_orders"]]
         runs.append(ConfigurationRun(scene, candidates, c["space_size"], attempts, predictions, orders,
                                      c.get("planning_s", 0.0)))

@@ -318,14 +318,27 @@ def _outcomes(
         pool.join()
 
 
+def check_models(models: list[ModelRecord]) -> None:
+    if not models:
+        raise InvalidInputError("no model to evaluate; train one first")
+
+
+def predictions_of(
+    ranker: Ranker, models: list[ModelRecord], scene: SceneConfig, candidates: list[Sequence]
+) -> dict[str, np.ndarray]:
+    """Each model's predicted makespans of ``candidates``, and the untrained baseline's."""
+    predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
+    predictions[BASELINE] = span_proxy(scene, candidates)
+    return predictions
+
+
 def run(
     store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None
 ) -> Evaluation:
     """Sample held-out scenes, predict with every model, plan every candidate ``repeats`` times (the
     planner's kernels compiled first, so no attempt's time includes compiling them); scenes whose first
     repeat plans fewer than ``min_valid`` candidates are replaced."""
-    if not models:
-        raise InvalidInputError("no model to evaluate; train one first")
+    check_models(models)
     ranker = Ranker(store)
     done = 0
     runs: list[ConfigurationRun] = []
@@ -345,8 +358,7 @@ def run(
             skipped.append(outcome.skipped)
             continue
         scene, candidates = outcome.job.scene, outcome.candidates
-        predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
-        predictions[BASELINE] = span_proxy(scene, candidates)
+        predictions = predictions_of(ranker, models, scene, candidates)
         rng = np.random.default_rng([params.seed, outcome.job.index])
         random_orders = [rng.permutation(len(candidates)) for _ in range(params.repeats)]
         runs.append(ConfigurationRun(scene, candidates, outcome.space_size, outcome.attempts, predictions,
