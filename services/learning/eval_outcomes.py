@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from retamp.errors import InvalidInputError
 from schemas import SceneConfig, Sequence
@@ -70,15 +71,42 @@ def read(folder: Path) -> dict[str, Any]:
 def replay(store: DatasetStore, doc: dict[str, Any], models: list[ModelRecord]) -> tuple[EvalParams, Evaluation]:
     """The evaluation of ``doc`` with ``models``' predictions in place of the stored ones; nothing is planned."""
     check_models(models)
-    params = EvalParams(**doc["params"])
+    try:
+        params = EvalParams(**doc["params"])
+        skipped = [Skipped(**s) for s in doc.get("skipped", [])]
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"the outcomes' params or skipped list is not one retamp evaluate writes: {exc}"
+        ) from None
     ranker = Ranker(store)
     runs = []
-    for c in doc["configurations"]:
-        scene = SceneConfig.model_validate(c["scene"])
-        candidates = [Sequence.model_validate(s) for s in c["candidates"]]
-        attempts = [[Attempt(a["makespan"], a["compute_s"]) for a in rep] for rep in c["attempts"]]
+    for i, c in enumerate(doc["configurations"]):
+        scene, candidates, attempts, orders = _stored_run(i, c)
         predictions = predictions_of(ranker, models, scene, candidates)
-        orders = [np.asarray(o, dtype=np.int64) for o in c["random_orders"]]
         runs.append(ConfigurationRun(scene, candidates, c["space_size"], attempts, predictions, orders,
                                      c.get("planning_s", 0.0)))
-    return params, Evaluation(runs, [Skipped(**s) for s in doc.get("skipped", [])])
+    return params, Evaluation(runs, skipped)
+
+
+def _stored_run(
+    i: int, c: Any
+) -> tuple[SceneConfig, list[Sequence], list[list[Attempt]], list[NDArray[np.int64]]]:
+    """Configuration ``i`` of an outcomes file, checked: a hand-edited entry is named, not a stack trace."""
+    try:
+        scene = SceneConfig.model_validate(c["scene"])
+        candidates = [Sequence.model_validate(s) for s in c["candidates"]]
+        attempts = [[Attempt(a["makespan"], float(a["compute_s"])) for a in rep] for rep in c["attempts"]]
+        orders = [np.asarray(o, dtype=np.int64) for o in c["random_orders"]]
+        int(c["space_size"])
+    except (KeyError, TypeError, ValueError) as exc:
+        what = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc).splitlines()[0]
+        raise InvalidInputError(
+            f"configuration {i} of the outcomes file is not one retamp evaluate writes: {what}"
+        ) from None
+    n = len(candidates)
+    if any(len(rep) != n for rep in attempts) or any(sorted(o.tolist()) != list(range(n)) for o in orders):
+        raise InvalidInputError(
+            f"configuration {i} of the outcomes file has {n} candidates, but a repeat's attempts or a random order "
+            "does not match them one to one"
+        )
+    return scene, candidates, attempts, orders

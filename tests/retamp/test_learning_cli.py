@@ -102,6 +102,19 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--replay", str(tmp_path), "--out", str(again),
                               "--data", str(data)])
     assert res.exit_code == 1 and "give the --out folder of an earlier retamp evaluate" in _flat(res.output)
+    doc = json.loads((out / "outcomes.json").read_text())
+    del doc["configurations"][0]["attempts"]
+    (again / "outcomes.json").write_text(json.dumps(doc))
+    res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--replay", str(again), "--out", str(tmp_path / "x"),
+                              "--model", version, "--data", str(data)])
+    assert res.exit_code == 1 and "configuration 0 of the outcomes file" in _flat(res.output)
+    assert "missing key 'attempts'" in _flat(res.output) and "Traceback" not in res.output
+    doc = json.loads((out / "outcomes.json").read_text())
+    doc["configurations"][0]["random_orders"][0].append(99)
+    (again / "outcomes.json").write_text(json.dumps(doc))
+    res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--replay", str(again), "--out", str(tmp_path / "x"),
+                              "--model", version, "--data", str(data)])
+    assert res.exit_code == 1 and "does not match them one to one" in _flat(res.output)
 
 
 def test_evaluate_replaces_configurations_with_too_few_valid_plans_and_says_when_none_are_left(
