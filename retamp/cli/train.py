@@ -39,6 +39,10 @@ def train(
         bool, typer.Option("--failures-last", help="pairwise: rank the sequences the planner failed on after every "
                            "success of their configuration")
     ] = False,
+    joint_replay: Annotated[
+        bool, typer.Option("--joint-replay", help="add the task planner's timing of each sequence with straight "
+                           "joint moves (better orders where arms share a workspace; tens of ms a sequence to rank)")
+    ] = False,
     activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
     data: DataOption = None,
 ) -> None:
@@ -54,7 +58,7 @@ def train(
         check_scope(scope)
         params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
                              weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members,
-                             distill_candidates=distill, failures_last=failures_last)
+                             distill_candidates=distill, failures_last=failures_last, joint_replay=joint_replay)
         with open_store(settings) as store, LoggedProgress(
             TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
             TimeElapsedColumn(), label="train", console=err_console, transient=True,

@@ -22,7 +22,9 @@ a_x,y,z     3      a_o: box size (m)
 
 Both are followed by the :data:`~services.learning.derived.DERIVED_COLUMNS` (11, documented there:
 per-robot loads and tool travel base → object → goal), unless ``derived=False`` (the thesis' features
-alone; a model records its width, so either kind loads and ranks).
+alone), and with ``joint=True`` by the :data:`~services.learning.joint_replay.JOINT_COLUMNS` (2: the task
+planner's own timing of the sequence with straight joint moves). Each kind extends the one before it, so a
+model's width says which it was trained on, and every kind loads and ranks.
 
 Ids are one-hot (an index fed as a number would imply an order between robots that does not exist).
 Rows follow the sequence order and are padded with zeros to :data:`MAX_TASKS` rows; ``padding`` is True on
@@ -41,6 +43,7 @@ from numpy.typing import NDArray
 from retamp.errors import InvalidInputError
 from schemas import FAMILIES, MAX_OBJECTS, MAX_ROBOTS, SceneConfig, Sequence, Task
 from services.learning.derived import DERIVED_COLUMNS, derived
+from services.learning.joint_replay import JOINT_COLUMNS, joint_columns
 
 MAX_TASKS = 8
 """Rows of the input matrix S (thesis: 8)."""
@@ -65,10 +68,23 @@ UNIFIED_COLUMNS: tuple[str, ...] = (*_HEAD, *_FAMILY, *_BODY)
 """Columns of eq. 3.3 (the unified model)."""
 
 
-def columns(unified: bool, with_derived: bool = True) -> tuple[str, ...]:
-    """The input columns of a model: eq. 3.2 (3.3 when ``unified``), then the derived ones."""
+def columns(unified: bool, with_derived: bool = True, joint: bool = False) -> tuple[str, ...]:
+    """The input columns of a model: eq. 3.2 (3.3 when ``unified``), then the derived ones, then the joint
+    replay's (``joint``; it needs the derived ones)."""
+    if joint and not with_derived:
+        raise ValueError("the joint replay's columns follow the derived ones")
     base = UNIFIED_COLUMNS if unified else SCENE_COLUMNS
-    return (*base, *DERIVED_COLUMNS) if with_derived else base
+    if not with_derived:
+        return base
+    return (*base, *DERIVED_COLUMNS, *JOINT_COLUMNS) if joint else (*base, *DERIVED_COLUMNS)
+
+
+def kind_of_width(width: int, unified: bool) -> tuple[bool, bool]:
+    """``(with_derived, joint)`` of a model whose input is ``width`` columns wide."""
+    for with_derived, joint in ((False, False), (True, False), (True, True)):
+        if width == len(columns(unified, with_derived, joint)):
+            return with_derived, joint
+    raise ValueError(f"no feature set of {'the unified' if unified else 'a scene'} model is {width} columns wide")
 
 
 @dataclass(frozen=True)
@@ -113,12 +129,13 @@ def task_row(scene: SceneConfig, task: Task, unified: bool) -> NDArray[np.float3
 
 
 def encode(
-    scene: SceneConfig, sequences: Iterable[Sequence], unified: bool, with_derived: bool = True, checked: bool = False
+    scene: SceneConfig, sequences: Iterable[Sequence], unified: bool, with_derived: bool = True, checked: bool = False,
+    joint: bool = False,
 ) -> SequenceFeatures:
     """Encode sequences of one configuration (vectorised: the scene's blocks are gathered by index);
     a sequence that does not fit the scene is refused (``checked``: the caller has checked them all)."""
     seqs = list(sequences)
-    width = len(columns(unified, with_derived))
+    width = len(columns(unified, with_derived, joint))
     x = np.zeros((len(seqs), MAX_TASKS, width), dtype=np.float32)
     padding = np.ones((len(seqs), MAX_TASKS), dtype=bool)
     robot_index = {r.id: i for i, r in enumerate(scene.robots)}
@@ -157,7 +174,10 @@ def encode(
     if with_derived:
         grid = np.zeros((3, len(seqs), MAX_TASKS), dtype=np.int64)
         grid[:, bi, ti] = (r1, r2, ob)
-        x[:, :, off + len(_BODY) :] = derived(scene, grid[0], grid[1], grid[2], padding)
+        end = off + len(_BODY) + len(DERIVED_COLUMNS)
+        x[:, :, off + len(_BODY) : end] = derived(scene, grid[0], grid[1], grid[2], padding)
+        if joint:
+            x[:, :, end:] = joint_columns(scene, seqs)[:, None, :] * (~padding)[:, :, None]
     return SequenceFeatures(x, padding)
 
 

@@ -22,7 +22,7 @@ from schemas.records import ModelRecord
 from services.dataset.store import DatasetStore
 from services.learning import registry
 from services.learning.candidates import check_covers, held_objects, sample_candidates, sequence_space
-from services.learning.features import check_fits, columns, encode
+from services.learning.features import check_fits, encode, kind_of_width
 from services.learning.inference import FrozenModel
 from services.learning.model import MakespanModel
 from services.learning.scopes import UNIFIED, check_scope, is_unified
@@ -128,8 +128,8 @@ class Ranker:
         """Predicted makespans (steps) of ``sequences`` in one forward pass (``checked``: they are known to fit)."""
         net = self.frozen(record)
         unified = is_unified(record.scope)
-        with_derived = net.arch.n_features == len(columns(unified, True))
-        features = encode(scene, sequences, unified, with_derived, checked=checked)
+        with_derived, joint = kind_of_width(net.arch.n_features, unified)
+        features = encode(scene, sequences, unified, with_derived, checked=checked, joint=joint)
         if torch.get_num_threads() != self.threads:
             torch.set_num_threads(self.threads)
         with torch.inference_mode():

@@ -65,8 +65,12 @@ class TrainParams:
     with_derived: bool = True
     """Append the derived columns (per-robot loads and travel) to eq. 3.2's."""
     span_prior: bool = True
-    """With the derived columns: the network corrects a learned linear function of the proxy ``span``
-    (:class:`~services.learning.model.Architecture` ``prior_column``) instead of predicting from nothing."""
+    """With the derived columns: the network corrects a learned linear function of the proxy ``span`` (of
+    ``jspan`` with the joint replay; :class:`~services.learning.model.Architecture` ``prior_column``) instead
+    of predicting from nothing."""
+    joint_replay: bool = False
+    """With the derived columns: append the joint replay's (:mod:`services.learning.joint_replay`: the task
+    planner's timing of the sequence with straight joint moves), at tens of milliseconds a sequence."""
     failures_last: bool = False
     """With the pairwise objective: the sequences the planner failed on, in configurations it also solved, are
     pairs too, each slower than every success of its configuration (what the evaluation's time-to-best
@@ -96,6 +100,8 @@ class TrainParams:
             raise InvalidInputError(f"d_model {self.d_model} is not a multiple of heads {self.heads}")
         if self.failures_last and self.objective != "pairwise":
             raise InvalidInputError("failures_last needs the pairwise objective (a failure has no makespan to fit)")
+        if self.joint_replay and not self.with_derived:
+            raise InvalidInputError("joint_replay needs the derived columns (its columns follow them)")
 
 
 @dataclass(frozen=True)
@@ -188,10 +194,13 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
     ``evals_per_epoch`` times an epoch. ``progress`` counts the steps of all members together."""
     started = time.perf_counter()
     torch.set_num_threads(params.threads)
-    width = len(columns(is_unified(params.scope), params.with_derived))
+    width = len(columns(is_unified(params.scope), params.with_derived, params.joint_replay))
     if split.train.features.x.shape[-1] != width:
         raise InvalidInputError(f"features have {split.train.features.x.shape[-1]} columns; scope needs {width}")
-    prior = columns(is_unified(params.scope), True).index("span") if params.with_derived and params.span_prior else None
+    prior = None
+    if params.with_derived and params.span_prior:  # the joint replay's makespan is the nearer proxy where it is given
+        names = columns(is_unified(params.scope), True, params.joint_replay)
+        prior = names.index("jspan" if params.joint_replay else "span")
     arch = Architecture(n_features=width, d_model=params.d_model, heads=params.heads, layers=params.layers,
                         feedforward=2 * params.d_model, prior_column=prior)
     per_member = math.ceil(len(split.train) / params.batch_size) * params.epochs
@@ -266,7 +275,8 @@ def _teacher_inputs(train_data: TrainingData, teacher: MakespanEnsemble, params:
             except InvalidInputError:  # the planner no longer finds a sequence of it: its plans still count
                 continue
             sequences = sample_candidates(space, params.distill_candidates, params.seed + g)
-            parts.append(encode(scene, sequences, is_unified(params.scope), params.with_derived, checked=True))
+            parts.append(encode(scene, sequences, is_unified(params.scope), params.with_derived, checked=True,
+                                joint=params.joint_replay))
             groups.append(np.full(len(sequences), g, dtype=np.int64))
             drawn += len(sequences)
     features = concat(parts)

@@ -1,0 +1,86 @@
+"""The joint replay: the task planner's clock with straight joint moves, as two feature columns."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from schemas import Pose, SceneConfig, Sequence
+from services.learning import joint_replay
+from services.learning.candidates import sample_candidates
+from services.learning.features import columns, encode, kind_of_width
+from services.learning.joint_replay import JOINT_COLUMNS, JointReplay, joint_columns, replay_of
+from services.planning.sequences import SequenceSpace
+from services.scenes.sampling import sample
+
+
+@pytest.fixture(scope="module")
+def husky() -> tuple[SceneConfig, list[Sequence]]:
+    scene = sample("husky", 5)  # three boxes, 24 sequences
+    replay = JointReplay(scene)
+    space = SequenceSpace(scene, replay.planner.reach(), allow=replay.planner.task_possible)
+    return scene, sample_candidates(space, 12, 0)
+
+
+def test_the_replay_does_not_depend_on_what_was_timed_before(husky: tuple[SceneConfig, list[Sequence]]) -> None:
+    scene, seqs = husky
+    forward = JointReplay(scene)
+    backward = JointReplay(scene)
+    a = [forward.makespan(s) for s in seqs]
+    b = [backward.makespan(s) for s in reversed(seqs)][::-1]
+    np.testing.assert_array_equal(a, b)
+    timed = np.asarray(a)[np.isfinite(a)]
+    assert len(timed) >= len(a) - 2 and timed.min() > 0
+    assert len(set(timed.tolist())) > 1  # the sequences of a configuration are told apart
+
+
+def test_the_order_of_the_same_tasks_changes_the_time(husky: tuple[SceneConfig, list[Sequence]]) -> None:
+    scene, seqs = husky
+    replay = replay_of(scene)
+    many = [s for s in seqs if len(s.tasks) >= 2]
+    times = [(replay.makespan(s), replay.makespan(Sequence(tasks=tuple(reversed(s.tasks))))) for s in many]
+    assert any(a != b for a, b in times if np.isfinite(a) and np.isfinite(b))
+
+
+def test_a_task_without_a_grasp_is_flagged_not_timed(husky: tuple[SceneConfig, list[Sequence]]) -> None:
+    scene, seqs = husky
+    far = scene.objects[0].model_copy(update={"start": Pose(pos=(9.0, 9.0, 0.5))})
+    moved = scene.model_copy(update={"objects": [far, *scene.objects[1:]]})
+    uses_it = next(s for s in seqs if any(t.object == far.id for t in s.tasks))
+    cols = joint_columns(moved, [uses_it])
+    assert cols.tolist() == [[0.0, 1.0]]
+
+
+def test_encoded_joint_columns_follow_the_derived_ones(husky: tuple[SceneConfig, list[Sequence]]) -> None:
+    scene, seqs = husky
+    plain = encode(scene, seqs, unified=False)
+    joint = encode(scene, seqs, unified=False, joint=True)
+    assert joint.x.shape[-1] == len(columns(False, True, True)) == plain.x.shape[-1] + len(JOINT_COLUMNS)
+    np.testing.assert_array_equal(joint.x[..., : plain.x.shape[-1]], plain.x)
+    spans = np.array([replay_of(scene).makespan(s) for s in seqs], dtype=np.float32)
+    for b, seq in enumerate(seqs):
+        n = len(seq.tasks)
+        failed = bool(np.isnan(spans[b]))
+        assert (joint.x[b, :n, -2] == (0.0 if failed else spans[b])).all() and (joint.x[b, :n, -1] == failed).all()
+        assert not joint.x[b, n:, -2:].any()
+
+
+def test_a_models_width_names_its_feature_set() -> None:
+    for unified in (False, True):
+        assert kind_of_width(len(columns(unified, False)), unified) == (False, False)
+        assert kind_of_width(len(columns(unified, True)), unified) == (True, False)
+        assert kind_of_width(len(columns(unified, True, True)), unified) == (True, True)
+    with pytest.raises(ValueError, match="no feature set of a scene model is 3 columns wide"):
+        kind_of_width(3, False)
+    with pytest.raises(ValueError, match="follow the derived ones"):
+        columns(False, False, True)
+
+
+def test_the_cache_keeps_the_latest_configurations(monkeypatch: pytest.MonkeyPatch,
+                                                   husky: tuple[SceneConfig, list[Sequence]]) -> None:
+    scene, _ = husky
+    monkeypatch.setattr(joint_replay, "CACHED_SCENES", 1)
+    first = replay_of(scene)
+    assert replay_of(scene) is first
+    replay_of(sample("husky", 6))
+    assert replay_of(scene) is not first
