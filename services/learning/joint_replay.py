@@ -80,7 +80,7 @@ class JointReplay:
                 if len(self.planner.cache) > KEPT_PREFIXES:
                     self.planner.cache = {((), frozenset()): self.planner.initial}
                 try:
-                    self._timed[sequence] = float(self.planner.plan_sequence(sequence).plan.makespan)
+                    self._timed[sequence] = float(self.planner.planned_state(sequence).horizon())
                 except TaskPlanningError:
                     self._timed[sequence] = float("nan")
             return self._timed[sequence]

@@ -108,6 +108,11 @@ def min_steps(q_a: Array, q_b: Array, vmax: Array) -> int:
     return int(math.ceil(float(np.max(np.abs(q_b - q_a) / vmax)) - 1e-9))
 
 
+def min_steps_to(q_a: Array, qs: Array, vmax: Array) -> NDArray[np.int64]:
+    """:func:`min_steps` from ``q_a`` to each row of ``qs`` (the same numbers, in one pass)."""
+    return np.ceil(np.max(np.abs(qs - q_a) / vmax, axis=1) - 1e-9).astype(np.int64)
+
+
 def densify(waypoints: Array, vmax: Array) -> Array:
     """Resample a joint path onto the grid: linear segments at full speed, every step within ``vmax``."""
     out = [waypoints[0]]

@@ -30,7 +30,7 @@ from services.kinematics.frames import ee_world, ik_ee_world, pose_matrix
 from services.kinematics.transforms import rigid_inverse, rot_z
 from services.kinematics.ur5e import nearest
 from services.planning.mj_checker import MjChecker
-from services.planning.motion import MotionQuery, StateChecker, densify, min_steps
+from services.planning.motion import MotionQuery, StateChecker, densify, min_steps, min_steps_to
 from services.planning.search import Outcome
 from services.planning.sequences import Reach
 from services.planning.side_grasps import side_grasps
@@ -209,6 +209,11 @@ class TaskPlanner:
 
     # -- whole sequences -------------------------------------------------------------------------------
     def plan_sequence(self, sequence: Sequence) -> PlannedSequence:
+        return self._assemble(sequence, self.planned_state(sequence))
+
+    def planned_state(self, sequence: Sequence) -> PlanState:
+        """The plan state after every task of ``sequence`` and every robot's return home (its tracks and
+        events; :meth:`plan_sequence` turns it into a plan and a trajectory)."""
         sequence.check_fits(self.scene)
         tasks = tuple(sequence.tasks)
         keys = [self._prefix_key(tasks, i) for i in range(len(tasks) + 1)]
@@ -221,8 +226,7 @@ class TaskPlanner:
             done = [self.ids.index(r) for r in tasks[i].robots if all(r not in t.robots for t in tasks[i + 1 :])]
             state = self._homes(state, done)
             self.cache[keys[i + 1]] = state
-        state = self._homes(state, range(len(self.ids)))
-        return self._assemble(sequence, state)
+        return self._homes(state, range(len(self.ids)))
 
     def _prefix_key(self, tasks: tuple[Task, ...], i: int) -> tuple[tuple[Task, ...], frozenset[str]]:
         """A planned prefix depends on its tasks and on which of their robots have gone home after them."""
@@ -326,8 +330,9 @@ class TaskPlanner:
 
         def ranked(meet: tuple[list[Array], Candidate, Array]) -> tuple[int, Array, Candidate, Array]:
             q1s, cand2, T_obj = meet
-            steps1, q1 = min(((min_steps(q0, q, self.vmax[r1]), q) for q in q1s), key=lambda sq: sq[0])
-            return max(steps1, min_steps(q2, cand2.q_above, self.vmax[r2])), q1, cand2, T_obj
+            steps = min_steps_to(q0, np.asarray(q1s), self.vmax[r1])
+            best = int(np.argmin(steps))  # the first of the nearest, as min() takes it
+            return max(int(steps[best]), min_steps(q2, cand2.q_above, self.vmax[r2])), q1s[best], cand2, T_obj
 
         reasons = []
         for q_h1, cand2, T_obj in _spread(sorted(map(ranked, meets), key=lambda m: m[0]), MAX_CANDIDATES):

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from services.planning.motion import MotionQuery, densify
+from services.planning.motion import MotionQuery, densify, min_steps, min_steps_to
 
 
 def _query(deadline: float | None) -> MotionQuery:
@@ -49,3 +49,11 @@ def test_blocked_step_finds_the_first_blocked_move_and_checks_the_hint_first() -
     assert query.blocked_step(path, 0, first=2) == 2
     assert wall.calls <= query.substeps
     assert query.blocked_step(path[:3], 0, first=4) is None
+
+
+def test_min_steps_to_many_is_min_steps_to_each() -> None:
+    rng = np.random.default_rng(4)
+    vmax = np.array([0.05, 0.05, 0.06, 0.08, 0.08, 0.1])
+    q_a = rng.uniform(-3, 3, 6)
+    qs = np.concatenate([rng.uniform(-3, 3, (50, 6)), q_a[None], (q_a + vmax * 3)[None]])
+    assert min_steps_to(q_a, qs, vmax).tolist() == [min_steps(q_a, q, vmax) for q in qs]
