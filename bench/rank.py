@@ -8,6 +8,10 @@ kept-alive connection sending a body encoded once: the latency of the service, r
 client script sees; the two clients alternate request by request), and, as baselines measured in
 the same process, ``encode100_p50_ms`` (features alone), ``forward100_p50_ms`` (the network alone, its
 frozen graph as ranking runs it) and ``forward100_eager_p50_ms`` (the same network as trained, eager).
+``joint_replay100_ms`` is what a model trained with ``--joint-replay`` adds to ranking 100 sequences of a
+configuration it has not seen: the median, over sampled conveyor configurations, of timing 100 of each one's
+feasible candidates with a fresh :class:`~services.learning.joint_replay.JointReplay` (its candidate
+generation included).
 
 The model is the active ``conveyor`` model of ``--data``. When there is none (a clean data folder), the
 benchmark first generates a tiny dataset with the real pipeline (planner, drops, store) and trains a
@@ -93,6 +97,24 @@ def _timed(fn: Any, n: int) -> np.ndarray:
     for _ in range(5):
         fn()
     return np.array([_timed_once(fn) for _ in range(n)])
+
+
+def _joint_replay_ms(configurations: int) -> float:
+    from services.learning.candidates import sample_candidates
+    from services.learning.joint_replay import JointReplay
+    from services.planning.sequences import SequenceSpace
+    from services.scenes.sampling import sample
+
+    times = []
+    for seed in range(configurations):
+        scene = sample(SCOPE, 100 + seed, objects=3)
+        t0 = time.perf_counter()
+        replay = JointReplay(scene)
+        space = SequenceSpace(scene, replay.planner.reach(), allow=replay.planner.task_possible)
+        for sequence in sample_candidates(space, 100, seed=0):
+            replay.makespan(sequence)
+        times.append((time.perf_counter() - t0) * 1000.0)
+    return float(np.median(times))
 
 
 def _free_port() -> int:
@@ -189,7 +211,8 @@ def main() -> None:
         body = {"configuration": scene.model_dump(mode="json"),
                 "sequences": [s.model_dump(mode="json") for s in sequences], "scope": SCOPE}
         http_ms, httpx_ms = _http(data, body, n // 2)
-    out = {
+    joint_ms = _joint_replay_ms(1 if args.quick else 3)
+    out: dict[str, Any] = {
         "rank100_p50_ms": round(float(np.percentile(rank_ms, 50)), 3),
         "rank100_p99_ms": round(float(np.percentile(rank_ms, 99)), 3),
         "http_rank100_p50_ms": round(float(np.percentile(http_ms, 50)), 3),
@@ -198,6 +221,7 @@ def main() -> None:
         "encode100_p50_ms": round(float(np.percentile(encode_ms, 50)), 3),
         "forward100_p50_ms": round(float(np.percentile(forward_ms, 50)), 3),
         "forward100_eager_p50_ms": round(float(np.percentile(eager_ms, 50)), 3),
+        "joint_replay100_ms": round(joint_ms, 1),
         "http_over_in_process": round(float(np.median(http_ms) / np.median(rank_ms)), 2),
         "repetitions": n,
         "sequences": len(sequences),
