@@ -94,6 +94,11 @@ class TrainRequest(_Strict):
     force: bool = True
     epochs: int = Field(default=30, ge=1, le=10_000)
     objective: str = Field(default="mse", description="mse, or pairwise")
+    joint_replay: bool = Field(
+        default=False,
+        description="add the task planner's straight-move timing of each sequence to the features (ranking with "
+        "the model then costs tens of ms a sequence)",
+    )
 
 
 class TrainQueued(BaseModel):

@@ -45,5 +45,6 @@ def train(request: TrainRequest, dispatcher: DispatcherDep) -> TrainQueued:
     check_scope(request.scope)
     if request.objective not in OBJECTIVES:
         raise InvalidInputError(f"unknown objective {request.objective!r}; known: {', '.join(OBJECTIVES)}")
-    dispatcher.submit(TRAIN_TASK, request.scope, request.force, request.epochs, request.objective, uuid.uuid4().hex)
+    dispatcher.submit(TRAIN_TASK, request.scope, request.force, request.epochs, request.objective, uuid.uuid4().hex,
+                      request.joint_replay)
     return TrainQueued(scope=request.scope, queued=True, task=TRAIN_TASK)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -14,6 +15,7 @@ from retamp.settings import Settings
 from schemas.records import PlanFilter
 from services.dataset.store import DatasetStore
 from services.learning import registry
+from services.learning.features import columns
 from services.pipeline.params import JOB_KIND, GenerateParams, planned_units
 from tests.services.dataset import factory as records
 from tests.services.learning import factory
@@ -51,6 +53,9 @@ def test_the_training_task_refits_on_request_and_on_the_threshold(tmp_path: Path
             assert task.apply(args=["conveyor", False, 2, "mse", "r3"]).get() not in ("up to date", first)
             assert len(registry.list_models(store, "conveyor")) == 2
             assert registry.active(store, "conveyor").plans_seen == 6 * 32
+            joint = task.apply(args=["conveyor", True, 2, "mse", "r4", True]).get()
+            width = json.loads(registry.get(store, joint).architecture)["n_features"]
+            assert width == len(columns(False, True, True)) == len(columns(False, True)) + 2
 
 
 def test_a_finished_job_asks_for_the_refits_of_its_family_and_the_unified_model(tmp_path: Path) -> None:

@@ -26,7 +26,8 @@ RECENT_MODELS = 50
 
 @shared_task(name=TRAIN, bind=True, max_retries=0)
 def train(
-    self: Task, scope: str, force: bool = False, epochs: int = 30, objective: str = "mse", request_id: str = ""
+    self: Task, scope: str, force: bool = False, epochs: int = 30, objective: str = "mse", request_id: str = "",
+    joint_replay: bool = False,
 ) -> str:
     """Returns the new model's version, ``"up to date"`` or the version an earlier delivery made."""
     app = cast(RetampCelery, self.app)
@@ -37,7 +38,7 @@ def train(
                 return model.version
     if not force and not refit_due(store, scope, app.settings.retrain_threshold):
         return "up to date"
-    params = TrainParams(scope=scope, epochs=epochs, objective=objective)
+    params = TrainParams(scope=scope, epochs=epochs, objective=objective, joint_replay=joint_replay)
     try:
         outcome = train_and_register(store, params, request_id=request_id or None)
     except InvalidInputError as exc:
