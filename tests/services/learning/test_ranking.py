@@ -90,3 +90,24 @@ def test_the_active_version_is_asked_again_only_after_a_commit(
         registry.activate(other, model.version)
     assert ranker.rank(scene, seqs).model_version == model.version
     assert asked == ["conveyor", "conveyor"]
+
+
+def test_a_model_trained_with_the_joint_replay_ranks_with_it(
+    store: DatasetStore, configs: list[ConfigurationRecord]
+) -> None:
+    from services.learning.features import columns
+    from services.learning.trainer import train_and_register
+    from services.learning.training import TrainParams
+    from tests.services.learning.conftest import TINY
+
+    joint = train_and_register(store, TrainParams(scope="conveyor", joint_replay=True, **TINY)).record  # type: ignore[arg-type]
+    ranker = Ranker(store)
+    assert ranker.net(joint).arch.n_features == len(columns(False, True, True))
+    assert ranker.net(joint).arch.prior_column == columns(False, True, True).index("jspan")
+    scene = configs[0].scene_config()
+    seqs = factory.sequences(("r0", "r1"), ("b0", "b1"))
+    first = ranker.rank(scene, seqs, version=joint.version)
+    assert first.model_version == joint.version and len(first.ranked) == len(seqs)
+    assert [r.predicted_makespan for r in Ranker(store).rank(scene, seqs, version=joint.version).ranked] == [
+        r.predicted_makespan for r in first.ranked
+    ]
