@@ -1,8 +1,9 @@
-"""The ranking baseline a learned model has to beat: the derived makespan proxy ``span`` on its own.
+"""The ranking baselines a learned model has to beat: the makespan proxies on their own, untrained.
 
 ``span`` (:mod:`services.learning.derived`) replays a sequence with straight tool moves at unit speed and
-no collisions; ordering candidates by it needs no training. The evaluation ranks with it beside every
-model, so a report says how much the network adds to the geometry it is given.
+no collisions; ``jspan`` (:mod:`services.learning.joint_replay`) is the task planner's own timing of it with
+straight, unobstructed joint moves. Ordering candidates by either needs no training. The evaluation ranks
+with both beside every model, so a report says how much the network adds to the geometry it is given.
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ from schemas import SceneConfig, Sequence
 from services.learning.features import columns, encode
 
 BASELINE = "baseline-span"
-"""The name the baseline's predictions go by, beside model versions."""
+"""The name the ``span`` baseline's predictions go by, beside model versions."""
+JOINT_BASELINE = "baseline-jspan"
+"""The name the joint replay's predictions go by."""
 
 _SPAN = columns(False, True).index("span")
 
@@ -24,3 +27,14 @@ def span_proxy(scene: SceneConfig, sequences: Iterable[Sequence]) -> np.ndarray:
     """The ``span`` column of each sequence (metres of tool travel; the same on every task row)."""
     features = encode(scene, sequences, unified=False, with_derived=True, checked=True)
     return features.x[:, 0, _SPAN].astype(np.float64)
+
+
+def jspan_proxy(scene: SceneConfig, sequences: Iterable[Sequence]) -> np.ndarray:
+    """The joint replay's makespan of each sequence (steps); one it finds no way for counts as twice the
+    slowest it timed, so it is ranked last."""
+    from services.learning.joint_replay import joint_columns
+
+    cols = joint_columns(scene, sequences).astype(np.float64)
+    failed = cols[:, 1] > 0
+    slowest = float(cols[~failed, 0].max()) if (~failed).any() else 1.0
+    return np.where(failed, 2.0 * slowest, cols[:, 0])

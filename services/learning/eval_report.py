@@ -17,7 +17,7 @@ import numpy as np
 
 from services.dataset.fsutil import write_durable
 from services.learning import eval_outcomes
-from services.learning.baseline import BASELINE
+from services.learning.baseline import BASELINE, JOINT_BASELINE
 from services.learning.curves import save_png
 from services.learning.evaluation import (
     ORDERS,
@@ -119,9 +119,9 @@ def write(
             title = (f"{params.family} configuration {i} ({len(run.scene.robots)} robots, {len(run.scene.objects)} "
                      f"objects), model {s.version} ({s.objective})")
             files.append(makespan_figure(run, s.version, title, out_dir / f"makespan_config{i}_{s.version}.png"))
-    base = summarise_baseline(runs)
+    base, joint = summarise_baseline(runs), summarise_baseline(runs, JOINT_BASELINE)
     held_out = f"{len(runs)} held-out configuration{'' if len(runs) == 1 else 's'}"
-    files.append(ranking_figure([*summaries, base], f"{params.family}: {held_out}", out_dir / "ranking.png"))
+    files.append(ranking_figure([*summaries, base, joint], f"{params.family}: {held_out}", out_dir / "ranking.png"))
     repeatability = [r.repeatability() for r in runs]
     summary = {
         "family": params.family,
@@ -141,6 +141,8 @@ def write(
                                "per_configuration": s.per_configuration} for s in summaries},
         "baseline": {"name": BASELINE, "medians": base.medians(),
                      "per_configuration": base.per_configuration},
+        "joint_baseline": {"name": JOINT_BASELINE, "medians": joint.medians(),
+                           "per_configuration": joint.per_configuration},
         "goals": goals(summaries),
         "training": training,
     }
@@ -185,6 +187,7 @@ def report_md(summary: dict[str, Any]) -> str:
     for version, m in summary["models"].items():
         lines.append(_row(f"`{version}`", m["objective"], m["medians"]))
     lines.append(_row("baseline: `span` proxy, untrained", "–", summary["baseline"]["medians"]))
+    lines.append(_row("baseline: `jspan` joint replay, untrained", "–", summary["joint_baseline"]["medians"]))
     lines += ["", "The planner's own repeatability (median over configurations of ρ between one repeat's makespans "
               f"and the median of the others'): {_f(summary['median_repeat_spearman'])}.", "", "## Goals", ""]
     for version, g in summary["goals"].items():

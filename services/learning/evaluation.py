@@ -30,7 +30,7 @@ from retamp.errors import InvalidInputError, RetampError
 from schemas import SceneConfig, Sequence
 from schemas.records import ConfigurationRecord, ModelRecord
 from services.dataset.store import DatasetStore
-from services.learning.baseline import BASELINE, span_proxy
+from services.learning.baseline import BASELINE, JOINT_BASELINE, jspan_proxy, span_proxy
 from services.learning.candidates import sample_candidates, sequence_space
 from services.learning.rank_metrics import kendall, spearman, time_to_best, top1_regret
 from services.learning.ranking import Ranker
@@ -326,9 +326,10 @@ def check_models(models: list[ModelRecord]) -> None:
 def predictions_of(
     ranker: Ranker, models: list[ModelRecord], scene: SceneConfig, candidates: list[Sequence]
 ) -> dict[str, np.ndarray]:
-    """Each model's predicted makespans of ``candidates``, and the untrained baseline's."""
+    """Each model's predicted makespans of ``candidates``, and the untrained baselines'."""
     predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
     predictions[BASELINE] = span_proxy(scene, candidates)
+    predictions[JOINT_BASELINE] = jspan_proxy(scene, candidates)
     return predictions
 
 
@@ -399,10 +400,10 @@ def summarise(runs: list[ConfigurationRun], models: list[ModelRecord]) -> list[M
     return out
 
 
-def summarise_baseline(runs: list[ConfigurationRun]) -> ModelSummary:
-    """The same measures for the order by the ``span`` proxy (:mod:`services.learning.baseline`)."""
-    s = ModelSummary(BASELINE, "baseline", "none")
-    s.per_configuration = [{"configuration_id": r.scene.content_hash(), **r.metrics(BASELINE)} for r in runs]
+def summarise_baseline(runs: list[ConfigurationRun], name: str = BASELINE) -> ModelSummary:
+    """The same measures for the order by an untrained proxy (:mod:`services.learning.baseline`)."""
+    s = ModelSummary(name, "baseline", "none")
+    s.per_configuration = [{"configuration_id": r.scene.content_hash(), **r.metrics(name)} for r in runs]
     return s
 
 
