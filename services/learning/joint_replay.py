@@ -2,10 +2,11 @@
 
 The derived ``span`` (:mod:`services.learning.derived`) times straight *tool* moves; the planner's makespan is
 counted in steps of *joint* motion under each joint's velocity limit, through the grasp, handover and place
-configurations the planner chooses (collision-free against the scene, nearest first, a grasp kept only if its
-robot can also set the box down). This replay runs :class:`~services.planning.task_plan.TaskPlanner` on the
-sequence with those choices unchanged but every motion a straight joint move that nothing blocks (no
-search, no waits for the other robots), and reports the plan's makespan. It is the planner's own clock with
+configurations the planner chooses (collision-free against the scene, those not blocked by a robot standing
+still first, then the nearest; a grasp kept only if its robot can also set the box down). This replay runs
+:class:`~services.planning.task_plan.TaskPlanner` on the sequence with those choices unchanged but every
+motion a straight joint move that nothing blocks (no search, no waiting for a way to clear; the two robots of
+a handover still wait for each other), and reports the plan's makespan. It is the planner's own clock with
 the detours and waits left out: on sampled husky configurations it orders the planned candidates far better
 than ``span`` (arms side by side on one base move mostly at the wrist and shoulder, which tool distances
 miss), at the cost of the planner's candidate generation (IK and collision checks, once per configuration)
