@@ -7,10 +7,11 @@ still first, then the nearest; a grasp kept only if its robot can also set the b
 :class:`~services.planning.task_plan.TaskPlanner` on the sequence with those choices unchanged but every
 motion a straight joint move that nothing blocks (no search, no waiting for a way to clear; the two robots of
 a handover still wait for each other), and reports the plan's makespan. It is the planner's own clock with
-the detours and waits left out: on sampled husky configurations it orders the planned candidates far better
-than ``span`` (arms side by side on one base move mostly at the wrist and shoulder, which tool distances
-miss), at the cost of the planner's candidate generation (IK and collision checks, once per configuration)
-and tens of milliseconds a sequence.
+the detours and waits left out: it orders the planned candidates of sampled configurations far better than
+``span`` (arms side by side on one base move mostly at the wrist and shoulder, which tool distances miss),
+except where the arms' interference decides whether and how slowly a sequence is planned, which it leaves
+out; it costs the planner's candidate generation (IK and collision checks, once per configuration) and tens
+of milliseconds a sequence.
 """
 
 from __future__ import annotations
