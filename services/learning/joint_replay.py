@@ -31,8 +31,13 @@ from services.planning.task_plan import TaskPlanner, TaskPlanningError
 from services.planning.tracks import Track
 
 JOINT_COLUMNS: tuple[str, ...] = ("jspan", "j_fail")
-"""``jspan``: the replay's makespan (steps; 0 where it finds no way); ``j_fail``: 1 where it finds none (no
-collision-free grasp, handover or place configuration for a task), else 0. The same on every task row."""
+"""``jspan``: the replay's makespan (steps; :data:`FAILED_STEPS` where it finds no way); ``j_fail``: 1 where it
+finds none (no collision-free grasp, handover or place configuration for a task), else 0. The same on every
+task row."""
+FAILED_STEPS = 5000.0
+"""``jspan`` of a sequence the replay finds no way for: slower than any sequence it times (hundreds of steps),
+so a model whose prior is on ``jspan`` ranks it last (on held-out configurations such sequences were never
+planned validly) instead of first."""
 
 CACHED_SCENES = 32
 """Configurations whose replay (candidates and timed sequences) is kept between calls."""
@@ -112,4 +117,4 @@ def joint_columns(scene: SceneConfig, sequences: Iterable[Sequence]) -> NDArray[
     replay = replay_of(scene)
     spans = np.array([replay.makespan(s) for s in sequences], dtype=np.float64).reshape(-1)
     failed = np.isnan(spans)
-    return np.stack([np.where(failed, 0.0, spans), failed.astype(np.float64)], axis=-1).astype(np.float32)
+    return np.stack([np.where(failed, FAILED_STEPS, spans), failed.astype(np.float64)], axis=-1).astype(np.float32)

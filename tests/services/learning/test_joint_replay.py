@@ -9,7 +9,7 @@ from schemas import Pose, SceneConfig, Sequence
 from services.learning import joint_replay
 from services.learning.candidates import sample_candidates
 from services.learning.features import columns, encode, kind_of_width
-from services.learning.joint_replay import JOINT_COLUMNS, JointReplay, joint_columns, replay_of
+from services.learning.joint_replay import FAILED_STEPS, JOINT_COLUMNS, JointReplay, joint_columns, replay_of
 from services.planning.sequences import SequenceSpace
 from services.scenes.sampling import sample
 
@@ -48,7 +48,7 @@ def test_a_task_without_a_grasp_is_flagged_not_timed(husky: tuple[SceneConfig, l
     moved = scene.model_copy(update={"objects": [far, *scene.objects[1:]]})
     uses_it = next(s for s in seqs if any(t.object == far.id for t in s.tasks))
     cols = joint_columns(moved, [uses_it])
-    assert cols.tolist() == [[0.0, 1.0]]
+    assert cols.tolist() == [[FAILED_STEPS, 1.0]]
 
 
 def test_encoded_joint_columns_follow_the_derived_ones(husky: tuple[SceneConfig, list[Sequence]]) -> None:
@@ -61,7 +61,8 @@ def test_encoded_joint_columns_follow_the_derived_ones(husky: tuple[SceneConfig,
     for b, seq in enumerate(seqs):
         n = len(seq.tasks)
         failed = bool(np.isnan(spans[b]))
-        assert (joint.x[b, :n, -2] == (0.0 if failed else spans[b])).all() and (joint.x[b, :n, -1] == failed).all()
+        assert (joint.x[b, :n, -2] == (FAILED_STEPS if failed else spans[b])).all()
+        assert (joint.x[b, :n, -1] == failed).all()
         assert not joint.x[b, n:, -2:].any()
 
 
