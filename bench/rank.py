@@ -102,7 +102,6 @@ def _timed(fn: Any, n: int) -> np.ndarray:
 def _joint_replay_ms(configurations: int) -> float:
     from services.learning.candidates import sample_candidates
     from services.learning.joint_replay import JointReplay
-    from services.planning.sequences import SequenceSpace
     from services.scenes.sampling import sample
 
     times = []
@@ -110,7 +109,7 @@ def _joint_replay_ms(configurations: int) -> float:
         scene = sample(SCOPE, 100 + seed, objects=3)
         t0 = time.perf_counter()
         replay = JointReplay(scene)
-        space = SequenceSpace(scene, replay.planner.reach(), allow=replay.planner.task_possible)
+        space = replay.planner.sequence_space()
         for sequence in sample_candidates(space, 100, seed=0):
             replay.makespan(sequence)
         times.append((time.perf_counter() - t0) * 1000.0)

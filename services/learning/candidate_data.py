@@ -26,7 +26,7 @@ from services.dataset.tables import table_of
 from services.learning.candidates import MAX_CANDIDATES, sample_candidates
 from services.pipeline.units import CODE_VERSION
 from services.planning.registry import DEFAULT_PLANNER, get_planner
-from services.planning.sequences import SequenceSpace, pending_objects
+from services.planning.sequences import pending_objects
 from services.planning.task_plan import TaskPlanner
 from services.planning.warmup import ensure_compiled
 from services.scenes.sampling import sample
@@ -91,7 +91,7 @@ def plan_configuration(
     scene = config.scene_config()
     setup = get_planner(params.planner, scene, plan_seed)
     planner = TaskPlanner(scene, setup.motion, setup.checker)
-    space = SequenceSpace(scene, planner.reach(), allow=planner.task_possible)
+    space = planner.sequence_space()
     if space.count() < 2:
         return 0, 0, 0.0
     entries: list[PlanEntry] = []

@@ -24,7 +24,7 @@ def sequence_space(scene: SceneConfig, planner: str = DEFAULT_PLANNER) -> Sequen
     """The valid sequences of ``scene``, with the reach and handover checks the planner uses."""
     setup = get_planner(planner, scene, 0)
     task_planner = TaskPlanner(scene, setup.motion, setup.checker)
-    return SequenceSpace(scene, task_planner.reach(), allow=task_planner.task_possible)
+    return task_planner.sequence_space()
 
 
 def sequence_at(space: SequenceSpace, index: int) -> Sequence:

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from schemas import SceneConfig, Sequence
 from schemas.trajectory import NOT_HELD
-from services.planning.motion import MotionQuery, densify, min_steps
+from services.planning.motion import MotionQuery, densify, min_steps_to
 from services.planning.task_plan import TaskPlanner, TaskPlanningError
 from services.planning.tracks import Track
 
@@ -47,8 +47,7 @@ KEPT_PREFIXES = 4096
 
 def _straight_motion(query: MotionQuery) -> NDArray[np.float64]:
     """A straight joint move at full speed to the nearest goal, checked against nothing."""
-    steps = [min_steps(query.q_start, g, query.vmax) for g in query.goals]
-    goal = query.goals[int(np.argmin(steps))]
+    goal = query.goals[int(np.argmin(min_steps_to(query.q_start, query.goals, query.vmax)))]
     return densify(np.array([query.q_start, goal]), query.vmax)
 
 

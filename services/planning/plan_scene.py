@@ -9,7 +9,6 @@ from schemas import SceneConfig, Sequence
 from schemas.plan import PlanSummary
 from services.planning.registry import DEFAULT_PLANNER, get_planner
 from services.planning.search import plan_one, search
-from services.planning.sequences import SequenceSpace
 from services.planning.task_plan import PlannedSequence, TaskPlanner
 from services.planning.warmup import ensure_compiled
 
@@ -47,7 +46,7 @@ def plan_scene(
         sequence.check_fits(scene)
         sequences: Iterator[PlanSummary] = iter([plan_one(task_planner, sequence)])
     else:
-        space = SequenceSpace(scene, task_planner.reach(), allow=task_planner.task_possible)
+        space = task_planner.sequence_space()
         sequences = search(space, task_planner, method=method, budget_s=budget_s, max_plans=max_plans, seed=seed)
     for summary in sequences:
         planned = task_planner.last if summary.status == "success" else None

@@ -32,7 +32,7 @@ from services.kinematics.ur5e import nearest
 from services.planning.mj_checker import MjChecker
 from services.planning.motion import MotionQuery, StateChecker, densify, min_steps, min_steps_to
 from services.planning.search import Outcome
-from services.planning.sequences import Reach
+from services.planning.sequences import Reach, SequenceSpace
 from services.planning.side_grasps import side_grasps
 from services.planning.tracks import PlanState, Track
 from services.planning.validation import ValidationReport, validate
@@ -186,6 +186,10 @@ class TaskPlanner:
             goal = {self.ids[r] for r in range(len(self.ids)) if clear(r, self.candidates(r, k, "goal"))}
             out[obj.id] = Reach(start=frozenset(start), goal=frozenset(goal))
         return out
+
+    def sequence_space(self) -> SequenceSpace:
+        """The scene's valid sequences, with this planner's reach and task checks (and its candidates)."""
+        return SequenceSpace(self.scene, self.reach(), allow=self.task_possible)
 
     def task_possible(self, task: Task) -> bool:
         """A cheap necessary condition: for a handover, the second robot can set the object down at its goal

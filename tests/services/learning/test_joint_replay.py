@@ -10,7 +10,6 @@ from services.learning import joint_replay
 from services.learning.candidates import sample_candidates
 from services.learning.features import columns, encode, kind_of_width
 from services.learning.joint_replay import FAILED_STEPS, JOINT_COLUMNS, JointReplay, joint_columns, replay_of
-from services.planning.sequences import SequenceSpace
 from services.scenes.sampling import sample
 
 
@@ -18,7 +17,7 @@ from services.scenes.sampling import sample
 def husky() -> tuple[SceneConfig, list[Sequence]]:
     scene = sample("husky", 5)  # three boxes, 24 sequences
     replay = JointReplay(scene)
-    space = SequenceSpace(scene, replay.planner.reach(), allow=replay.planner.task_possible)
+    space = replay.planner.sequence_space()
     return scene, sample_candidates(space, 12, 0)
 
 

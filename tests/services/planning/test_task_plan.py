@@ -150,13 +150,12 @@ def test_every_box_of_a_sampled_scene_has_a_task_the_planner_accepts(
     family: str, robots: int, objects: int, seed: int
 ) -> None:
     from services.planning.registry import get_planner
-    from services.planning.sequences import SequenceSpace
     from services.scenes.sampling import sample
 
     scene = sample(family, seed, robots=robots, objects=objects)
     setup = get_planner("strrt", scene, 0)
     planner = TaskPlanner(scene, setup.motion, setup.checker)
-    space = SequenceSpace(scene, planner.reach(), allow=planner.task_possible)
+    space = planner.sequence_space()
     assert all(any(t.type == "pick" for t in space.options[o.id]) for o in scene.objects)
 
 
