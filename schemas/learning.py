@@ -99,6 +99,11 @@ class TrainRequest(_Strict):
         description="add the task planner's straight-move timing of each sequence to the features (ranking with "
         "the model then costs tens of ms a sequence)",
     )
+    waiting_replay: bool = Field(
+        default=False,
+        description="with joint_replay: add its timing with the motions checked against the other robots and "
+        "waiting for the way to clear (the arms' interference; ranking then costs ~60 ms more a sequence)",
+    )
 
 
 class TrainQueued(BaseModel):

@@ -45,6 +45,8 @@ def train(request: TrainRequest, dispatcher: DispatcherDep) -> TrainQueued:
     check_scope(request.scope)
     if request.objective not in OBJECTIVES:
         raise InvalidInputError(f"unknown objective {request.objective!r}; known: {', '.join(OBJECTIVES)}")
+    if request.waiting_replay and not request.joint_replay:
+        raise InvalidInputError("waiting_replay needs joint_replay: its columns follow the joint replay's")
     dispatcher.submit(TRAIN_TASK, request.scope, request.force, request.epochs, request.objective, uuid.uuid4().hex,
-                      request.joint_replay)
+                      request.joint_replay, request.waiting_replay)
     return TrainQueued(scope=request.scope, queued=True, task=TRAIN_TASK)

@@ -44,7 +44,7 @@ def evaluate(
     from retamp.errors import InvalidInputError
     from services.dataset.store import open_store
     from services.learning import eval_outcomes, eval_report, registry
-    from services.learning.baseline import JOINT_BASELINE
+    from services.learning.baseline import JOINT_BASELINE, WAITING_BASELINE
     from services.learning.errors import NoActiveModelError
     from services.learning.evaluation import EvalParams, run, summarise, summarise_baseline, training_facts
     from services.learning.jsonable import json_safe
@@ -93,6 +93,7 @@ def evaluate(
         "models": {s.version: {"objective": s.objective, **s.medians()} for s in summaries},
         "baseline": summarise_baseline(evaluation.runs).medians(),
         "joint_baseline": summarise_baseline(evaluation.runs, JOINT_BASELINE).medians(),
+        "waiting_baseline": summarise_baseline(evaluation.runs, WAITING_BASELINE).medians(),
         "goals": eval_report.goals(summaries),
         "files": [str(f) for f in files],
     }))

@@ -43,6 +43,11 @@ def train(
         bool, typer.Option("--joint-replay", help="add the task planner's timing of each sequence with straight "
                            "joint moves (better orders where arms share a workspace; tens of ms a sequence to rank)")
     ] = False,
+    waiting_replay: Annotated[
+        bool, typer.Option("--waiting-replay", help="with --joint-replay: add its timing with the motions checked "
+                           "against the other robots and waiting for the way to clear (the arms' interference; "
+                           "~60 ms a sequence to rank)")
+    ] = False,
     activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
     data: DataOption = None,
 ) -> None:
@@ -58,7 +63,8 @@ def train(
         check_scope(scope)
         params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
                              weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members,
-                             distill_candidates=distill, failures_last=failures_last, joint_replay=joint_replay)
+                             distill_candidates=distill, failures_last=failures_last, joint_replay=joint_replay,
+                             waiting_replay=waiting_replay)
         with open_store(settings) as store, LoggedProgress(
             TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
             TimeElapsedColumn(), label="train", console=err_console, transient=True,

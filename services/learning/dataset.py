@@ -146,11 +146,12 @@ def _roots(store: DatasetStore, configs: dict[str, ConfigurationRecord]) -> dict
 
 
 def load(
-    store: DatasetStore, scope: str, with_derived: bool = True, with_failures: bool = False, joint: bool = False
+    store: DatasetStore, scope: str, with_derived: bool = True, with_failures: bool = False, joint: bool = False,
+    waits: bool = False,
 ) -> TrainingData:
     """The successful plans of ``scope`` encoded for training (with the derived columns unless
-    ``with_derived`` is False, and the joint replay's when ``joint``; with the failures of their
-    configurations when ``with_failures``)."""
+    ``with_derived`` is False, the joint replay's when ``joint``, the waiting replay's when ``waits``; with
+    the failures of their configurations when ``with_failures``)."""
     unified = is_unified(scope)
     plans = successful_plans(store, families_of(scope))
     if not plans:
@@ -172,13 +173,13 @@ def load(
         scenes.append(scene)
         group = by_config[cid]
         sequences: list[Sequence] = [p.sequence_model() for p in group]
-        parts.append(encode(scene, sequences, unified, with_derived, joint=joint))
+        parts.append(encode(scene, sequences, unified, with_derived, joint=joint, waits=waits))
         makespans += [float(p.makespan or 0) for p in group]
         groups += [g] * len(group)
         row_roots += [roots[cid]] * len(group)
         families[scene.family] = families.get(scene.family, 0) + len(group)
     failures, failure_groups = (
-        _failures(store, scope, config_ids, scenes, with_derived, joint) if with_failures else (None, None)
+        _failures(store, scope, config_ids, scenes, with_derived, joint, waits) if with_failures else (None, None)
     )
     return TrainingData(
         concat(parts),
@@ -195,7 +196,7 @@ def load(
 
 def _failures(
     store: DatasetStore, scope: str, config_ids: tuple[str, ...], scenes: list[SceneConfig], with_derived: bool,
-    joint: bool = False,
+    joint: bool = False, waits: bool = False,
 ) -> tuple[SequenceFeatures, NDArray[np.int64]]:
     """The failed sequences of the configurations ``config_ids`` (ordered like them), encoded."""
     index = {cid: g for g, cid in enumerate(config_ids)}
@@ -205,11 +206,11 @@ def _failures(
             g = index.get(p.configuration_id)
             if g is not None:
                 by_group.setdefault(g, []).append(p.sequence_model())
-    width = len(columns(is_unified(scope), with_derived, joint))
+    width = len(columns(is_unified(scope), with_derived, joint, waits))
     parts = [SequenceFeatures(np.zeros((0, MAX_TASKS, width), np.float32), np.zeros((0, MAX_TASKS), bool))]
     groups: list[int] = []
     for g in sorted(by_group):
-        parts.append(encode(scenes[g], by_group[g], is_unified(scope), with_derived, joint=joint))
+        parts.append(encode(scenes[g], by_group[g], is_unified(scope), with_derived, joint=joint, waits=waits))
         groups += [g] * len(by_group[g])
     return concat(parts), np.asarray(groups, dtype=np.int64)
 

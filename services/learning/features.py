@@ -22,8 +22,10 @@ a_x,y,z     3      a_o: box size (m)
 
 Both are followed by the :data:`~services.learning.derived.DERIVED_COLUMNS` (11, documented there:
 per-robot loads and tool travel base → object → goal), unless ``derived=False`` (the thesis' features
-alone), and with ``joint=True`` by the :data:`~services.learning.joint_replay.JOINT_COLUMNS` (2: the task
-planner's own timing of the sequence with straight joint moves). Each kind extends the one before it, so a
+alone), with ``joint=True`` by the :data:`~services.learning.joint_replay.JOINT_COLUMNS` (2: the task
+planner's own timing of the sequence with straight joint moves), and with ``waits=True`` by the
+:data:`~services.learning.joint_replay.WAIT_COLUMNS` (2: the same with the motions checked and waiting for
+the way to clear). Each kind extends the one before it, so a
 model's width says which it was trained on, and every kind loads and ranks.
 
 Ids are one-hot (an index fed as a number would imply an order between robots that does not exist).
@@ -43,7 +45,7 @@ from numpy.typing import NDArray
 from retamp.errors import InvalidInputError
 from schemas import FAMILIES, MAX_OBJECTS, MAX_ROBOTS, SceneConfig, Sequence, Task
 from services.learning.derived import DERIVED_COLUMNS, derived
-from services.learning.joint_replay import JOINT_COLUMNS, joint_columns
+from services.learning.joint_replay import JOINT_COLUMNS, WAIT_COLUMNS, joint_columns
 
 MAX_TASKS = 8
 """Rows of the input matrix S (thesis: 8)."""
@@ -68,22 +70,31 @@ UNIFIED_COLUMNS: tuple[str, ...] = (*_HEAD, *_FAMILY, *_BODY)
 """Columns of eq. 3.3 (the unified model)."""
 
 
-def columns(unified: bool, with_derived: bool = True, joint: bool = False) -> tuple[str, ...]:
+def columns(unified: bool, with_derived: bool = True, joint: bool = False, waits: bool = False) -> tuple[str, ...]:
     """The input columns of a model: eq. 3.2 (3.3 when ``unified``), then the derived ones, then the joint
-    replay's (``joint``; it needs the derived ones)."""
+    replay's (``joint``; it needs the derived ones), then the waiting replay's (``waits``; it needs the joint
+    ones)."""
     if joint and not with_derived:
         raise ValueError("the joint replay's columns follow the derived ones")
+    if waits and not joint:
+        raise ValueError("the waiting replay's columns follow the joint replay's")
     base = UNIFIED_COLUMNS if unified else SCENE_COLUMNS
     if not with_derived:
         return base
-    return (*base, *DERIVED_COLUMNS, *JOINT_COLUMNS) if joint else (*base, *DERIVED_COLUMNS)
+    return (*base, *DERIVED_COLUMNS, *(JOINT_COLUMNS if joint else ()), *(WAIT_COLUMNS if waits else ()))
 
 
-def kind_of_width(width: int, unified: bool) -> tuple[bool, bool]:
-    """``(with_derived, joint)`` of a model whose input is ``width`` columns wide."""
-    for with_derived, joint in ((False, False), (True, False), (True, True)):
-        if width == len(columns(unified, with_derived, joint)):
-            return with_derived, joint
+FEATURE_SETS: tuple[tuple[bool, bool, bool], ...] = (
+    (False, False, False), (True, False, False), (True, True, False), (True, True, True)
+)
+"""``(with_derived, joint, waits)`` of every feature set, each extending the one before it."""
+
+
+def kind_of_width(width: int, unified: bool) -> tuple[bool, bool, bool]:
+    """``(with_derived, joint, waits)`` of a model whose input is ``width`` columns wide."""
+    for kind in FEATURE_SETS:
+        if width == len(columns(unified, *kind)):
+            return kind
     raise ValueError(f"no feature set of {'the unified' if unified else 'a scene'} model is {width} columns wide")
 
 
@@ -130,12 +141,12 @@ def task_row(scene: SceneConfig, task: Task, unified: bool) -> NDArray[np.float3
 
 def encode(
     scene: SceneConfig, sequences: Iterable[Sequence], unified: bool, with_derived: bool = True, checked: bool = False,
-    joint: bool = False,
+    joint: bool = False, waits: bool = False,
 ) -> SequenceFeatures:
     """Encode sequences of one configuration (vectorised: the scene's blocks are gathered by index);
     a sequence that does not fit the scene is refused (``checked``: the caller has checked them all)."""
     seqs = list(sequences)
-    width = len(columns(unified, with_derived, joint))
+    width = len(columns(unified, with_derived, joint, waits))
     x = np.zeros((len(seqs), MAX_TASKS, width), dtype=np.float32)
     padding = np.ones((len(seqs), MAX_TASKS), dtype=bool)
     robot_index = {r.id: i for i, r in enumerate(scene.robots)}
@@ -176,8 +187,11 @@ def encode(
         grid[:, bi, ti] = (r1, r2, ob)
         end = off + len(_BODY) + len(DERIVED_COLUMNS)
         x[:, :, off + len(_BODY) : end] = derived(scene, grid[0], grid[1], grid[2], padding)
+        rows_mask = (~padding)[:, :, None]
         if joint:
-            x[:, :, end:] = joint_columns(scene, seqs)[:, None, :] * (~padding)[:, :, None]
+            x[:, :, end : end + len(JOINT_COLUMNS)] = joint_columns(scene, seqs)[:, None, :] * rows_mask
+        if waits:
+            x[:, :, end + len(JOINT_COLUMNS) :] = joint_columns(scene, seqs, waits=True)[:, None, :] * rows_mask
     return SequenceFeatures(x, padding)
 
 

@@ -128,8 +128,8 @@ class Ranker:
         """Predicted makespans (steps) of ``sequences`` in one forward pass (``checked``: they are known to fit)."""
         net = self.frozen(record)
         unified = is_unified(record.scope)
-        with_derived, joint = kind_of_width(net.arch.n_features, unified)
-        features = encode(scene, sequences, unified, with_derived, checked=checked, joint=joint)
+        with_derived, joint, waits = kind_of_width(net.arch.n_features, unified)
+        features = encode(scene, sequences, unified, with_derived, checked=checked, joint=joint, waits=waits)
         if torch.get_num_threads() != self.threads:
             torch.set_num_threads(self.threads)
         with torch.inference_mode():

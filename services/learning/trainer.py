@@ -53,7 +53,7 @@ def train_and_register(
     ``request_id`` (kept in the data summary) lets a redelivered training task find its model."""
     plans_seen = registry.count_plans_of(store, params.scope)
     full = dataset.load(store, params.scope, params.with_derived, with_failures=params.failures_last,
-                        joint=params.joint_replay)
+                        joint=params.joint_replay, waits=params.waiting_replay)
     split = dataset.split(full, params.seed)
     result = train(split, params, progress)
     version = registry.new_version(params.scope)

@@ -71,6 +71,9 @@ class TrainParams:
     joint_replay: bool = False
     """With the derived columns: append the joint replay's (:mod:`services.learning.joint_replay`: the task
     planner's timing of the sequence with straight joint moves), at tens of milliseconds a sequence."""
+    waiting_replay: bool = False
+    """With the joint replay: append the waiting replay's too (the same with its motions checked against the
+    other robots, waiting for the way to clear, and failing where it does not: the arms' interference)."""
     failures_last: bool = False
     """With the pairwise objective: the sequences the planner failed on, in configurations it also solved, are
     pairs too, each slower than every success of its configuration (what the evaluation's time-to-best
@@ -102,6 +105,8 @@ class TrainParams:
             raise InvalidInputError("failures_last needs the pairwise objective (a failure has no makespan to fit)")
         if self.joint_replay and not self.with_derived:
             raise InvalidInputError("joint_replay needs the derived columns (its columns follow them)")
+        if self.waiting_replay and not self.joint_replay:
+            raise InvalidInputError("waiting_replay needs joint_replay (its columns follow the joint replay's)")
 
 
 @dataclass(frozen=True)
@@ -194,12 +199,12 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
     ``evals_per_epoch`` times an epoch. ``progress`` counts the steps of all members together."""
     started = time.perf_counter()
     torch.set_num_threads(params.threads)
-    width = len(columns(is_unified(params.scope), params.with_derived, params.joint_replay))
+    width = len(columns(is_unified(params.scope), params.with_derived, params.joint_replay, params.waiting_replay))
     if split.train.features.x.shape[-1] != width:
         raise InvalidInputError(f"features have {split.train.features.x.shape[-1]} columns; scope needs {width}")
     prior = None
     if params.with_derived and params.span_prior:  # the joint replay's makespan is the nearer proxy where it is given
-        names = columns(is_unified(params.scope), True, params.joint_replay)
+        names = columns(is_unified(params.scope), True, params.joint_replay, params.waiting_replay)
         prior = names.index("jspan" if params.joint_replay else "span")
     arch = Architecture(n_features=width, d_model=params.d_model, heads=params.heads, layers=params.layers,
                         feedforward=2 * params.d_model, prior_column=prior)
@@ -276,7 +281,7 @@ def _teacher_inputs(train_data: TrainingData, teacher: MakespanEnsemble, params:
                 continue
             sequences = sample_candidates(space, params.distill_candidates, params.seed + g)
             parts.append(encode(scene, sequences, is_unified(params.scope), params.with_derived, checked=True,
-                                joint=params.joint_replay))
+                                joint=params.joint_replay, waits=params.waiting_replay))
             groups.append(np.full(len(sequences), g, dtype=np.int64))
             drawn += len(sequences)
     features = concat(parts)

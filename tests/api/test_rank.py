@@ -89,6 +89,12 @@ def test_models_registry_and_training_requests(
     assert name == "retamp.train" and args[:4] == ("conveyor", True, 2, "mse") and args[5] is False
     joint = client.post("/models/train", json={"scope": "conveyor", "joint_replay": True}, headers=AUTH)
     assert joint.status_code == 202
-    assert recorder.sent[-1][1][5] is True
+    assert recorder.sent[-1][1][5] is True and recorder.sent[-1][1][6] is False
+    both = client.post("/models/train", json={"scope": "conveyor", "joint_replay": True, "waiting_replay": True},
+                       headers=AUTH)
+    assert both.status_code == 202 and recorder.sent[-1][1][5:] == (True, True)
+    alone = client.post("/models/train", json={"scope": "conveyor", "waiting_replay": True}, headers=AUTH)
+    assert alone.status_code == 422 and "needs joint_replay" in alone.text
+    assert len(recorder.sent) == 3
     assert client.post("/models/train", json={"scope": "kitchen"}, headers=AUTH).status_code == 422
     assert client.post("/models/train", json={"objective": "l1"}, headers=AUTH).status_code == 422

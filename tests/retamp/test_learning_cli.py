@@ -19,7 +19,7 @@ from retamp.cli.demo import Demo, train_and_rank
 from retamp.cli.main import app
 from retamp.settings import Settings
 from services.dataset.store import DatasetStore
-from services.learning.baseline import BASELINE, JOINT_BASELINE
+from services.learning.baseline import BASELINE, JOINT_BASELINE, WAITING_BASELINE
 from tests.services.learning import factory
 from workers.app import create_celery
 from workers.dispatch import CeleryDispatcher
@@ -84,12 +84,14 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     assert "baseline: `span` proxy" in (out / "report.md").read_text()
     assert "baseline: `jspan` joint replay" in (out / "report.md").read_text()
     assert set(summary["joint_baseline"]["medians"]) == set(summary["models"][version]["medians"])
+    assert set(summary["waiting_baseline"]["medians"]) == set(summary["models"][version]["medians"])
+    assert "baseline: `wspan` waiting replay" in (out / "report.md").read_text()
     assert "Training data" in (out / "report.md").read_text()
     assert list(out.glob("makespan_config0_*.png")) and (out / "ranking.png").stat().st_size > 0
     (run,) = json.loads((out / "outcomes.json").read_text())["configurations"]
     assert run["configuration_id"] == summary["configurations"][0]["configuration_id"]
     assert len(run["attempts"]) == 1 and len(run["attempts"][0]) == len(run["candidates"])
-    assert set(run["predictions"]) == {version, BASELINE, JOINT_BASELINE}
+    assert set(run["predictions"]) == {version, BASELINE, JOINT_BASELINE, WAITING_BASELINE}
     assert len(run["predictions"][version]) == len(run["predictions"][JOINT_BASELINE]) == len(run["candidates"])
     assert sorted(run["random_orders"][0]) == list(range(len(run["candidates"])))
     again = tmp_path / "again"

@@ -31,3 +31,5 @@ def test_the_joint_baseline_times_what_it_can_and_ranks_the_rest_last() -> None:
     seqs = [_seq(("a", "vacuum"), ("b", "gripper")), _seq(("a", "gripper"), ("b", "vacuum"))]
     timed, failed = jspan_proxy(moved, seqs)
     assert np.isfinite(timed) and timed > 0 and failed == 2.0 * timed
+    timed, failed = jspan_proxy(moved, seqs, waits=True)
+    assert timed >= JointReplay(moved).makespan(seqs[0]) and failed == 2.0 * timed

@@ -1,4 +1,5 @@
-"""The joint replay: the task planner's clock with straight joint moves, as two feature columns."""
+"""The joint replays: the task planner's clock with straight joint moves (free, or checked and waiting), as
+feature columns."""
 
 from __future__ import annotations
 
@@ -9,7 +10,14 @@ from schemas import Pose, SceneConfig, Sequence
 from services.learning import joint_replay
 from services.learning.candidates import sample_candidates
 from services.learning.features import columns, encode, kind_of_width
-from services.learning.joint_replay import FAILED_STEPS, JOINT_COLUMNS, JointReplay, joint_columns, replay_of
+from services.learning.joint_replay import (
+    FAILED_STEPS,
+    JOINT_COLUMNS,
+    WAIT_COLUMNS,
+    JointReplay,
+    joint_columns,
+    replay_of,
+)
 from services.scenes.sampling import sample
 
 
@@ -67,13 +75,46 @@ def test_encoded_joint_columns_follow_the_derived_ones(husky: tuple[SceneConfig,
 
 def test_a_models_width_names_its_feature_set() -> None:
     for unified in (False, True):
-        assert kind_of_width(len(columns(unified, False)), unified) == (False, False)
-        assert kind_of_width(len(columns(unified, True)), unified) == (True, False)
-        assert kind_of_width(len(columns(unified, True, True)), unified) == (True, True)
+        assert kind_of_width(len(columns(unified, False)), unified) == (False, False, False)
+        assert kind_of_width(len(columns(unified, True)), unified) == (True, False, False)
+        assert kind_of_width(len(columns(unified, True, True)), unified) == (True, True, False)
+        assert kind_of_width(len(columns(unified, True, True, True)), unified) == (True, True, True)
     with pytest.raises(ValueError, match="no feature set of a scene model is 3 columns wide"):
         kind_of_width(3, False)
     with pytest.raises(ValueError, match="follow the derived ones"):
         columns(False, False, True)
+    with pytest.raises(ValueError, match="follow the joint replay's"):
+        columns(False, True, False, True)
+
+
+def test_the_waiting_replay_fails_where_the_free_one_lets_arms_pass_through_each_other(
+    husky: tuple[SceneConfig, list[Sequence]],
+) -> None:
+    scene, seqs = husky
+    free = joint_columns(scene, seqs)
+    waiting = joint_columns(scene, seqs, waits=True)
+    assert replay_of(scene, waits=True) is not replay_of(scene)
+    timed = (waiting[:, 1] == 0) & (free[:, 1] == 0)
+    assert timed.any() and (waiting[timed, 0] >= free[timed, 0]).all()  # checks and waits never make it faster
+    assert (waiting[:, 1] >= free[:, 1]).all()  # what the free replay cannot place, the waiting one cannot either
+    assert (waiting[:, 1] > free[:, 1]).any()  # two arms on one base: some sequences only the free replay times
+    assert (waiting[waiting[:, 1] > 0, 0] == FAILED_STEPS).all()
+    again = JointReplay(scene, waits=True)
+    np.testing.assert_array_equal([again.makespan(s) for s in reversed(seqs)][::-1],
+                                  [replay_of(scene, waits=True).makespan(s) for s in seqs])
+
+
+def test_encoded_waiting_columns_follow_the_joint_ones(husky: tuple[SceneConfig, list[Sequence]]) -> None:
+    scene, seqs = husky
+    joint = encode(scene, seqs, unified=True, joint=True)
+    both = encode(scene, seqs, unified=True, joint=True, waits=True)
+    assert both.x.shape[-1] == len(columns(True, True, True, True)) == joint.x.shape[-1] + len(WAIT_COLUMNS)
+    np.testing.assert_array_equal(both.x[..., : joint.x.shape[-1]], joint.x)
+    waiting = joint_columns(scene, seqs, waits=True)
+    for b, seq in enumerate(seqs):
+        n = len(seq.tasks)
+        np.testing.assert_array_equal(both.x[b, :n, -2:], np.repeat(waiting[b][None], n, axis=0))
+        assert not both.x[b, n:, -2:].any()
 
 
 def test_the_cache_keeps_the_latest_configurations(monkeypatch: pytest.MonkeyPatch,

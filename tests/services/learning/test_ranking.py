@@ -111,3 +111,26 @@ def test_a_model_trained_with_the_joint_replay_ranks_with_it(
     assert [r.predicted_makespan for r in Ranker(store).rank(scene, seqs, version=joint.version).ranked] == [
         r.predicted_makespan for r in first.ranked
     ]
+
+
+def test_a_model_trained_with_the_waiting_replay_ranks_with_it(
+    store: DatasetStore, configs: list[ConfigurationRecord]
+) -> None:
+    from services.learning.features import columns
+    from services.learning.trainer import train_and_register
+    from services.learning.training import TrainParams
+    from tests.services.learning.conftest import TINY
+
+    with pytest.raises(InvalidInputError, match="waiting_replay needs joint_replay"):
+        TrainParams(scope="conveyor", waiting_replay=True)
+    params = TrainParams(scope="conveyor", joint_replay=True, waiting_replay=True, **TINY)  # type: ignore[arg-type]
+    both = train_and_register(store, params).record
+    ranker = Ranker(store)
+    assert ranker.net(both).arch.n_features == len(columns(False, True, True, True))
+    scene = configs[0].scene_config()
+    seqs = factory.sequences(("r0", "r1"), ("b0", "b1"))
+    first = ranker.rank(scene, seqs, version=both.version)
+    assert first.model_version == both.version and len(first.ranked) == len(seqs)
+    assert [r.predicted_makespan for r in Ranker(store).rank(scene, seqs, version=both.version).ranked] == [
+        r.predicted_makespan for r in first.ranked
+    ]
