@@ -11,7 +11,8 @@ frozen graph as ranking runs it) and ``forward100_eager_p50_ms`` (the same netwo
 ``joint_replay100_ms`` is what a model trained with ``--joint-replay`` adds to ranking 100 sequences of a
 configuration it has not seen: the median, over sampled conveyor configurations, of timing 100 of each one's
 feasible candidates with a fresh :class:`~services.learning.joint_replay.JointReplay` (its candidate
-generation included).
+generation included); ``waiting_replay100_ms`` the same for the waiting replay, what ``--waiting-replay``
+adds on top.
 
 The model is the active ``conveyor`` model of ``--data``. When there is none (a clean data folder), the
 benchmark first generates a tiny dataset with the real pipeline (planner, drops, store) and trains a
@@ -99,7 +100,7 @@ def _timed(fn: Any, n: int) -> np.ndarray:
     return np.array([_timed_once(fn) for _ in range(n)])
 
 
-def _joint_replay_ms(configurations: int) -> float:
+def _joint_replay_ms(configurations: int, waits: bool = False) -> float:
     from services.learning.candidates import sample_candidates
     from services.learning.joint_replay import JointReplay
     from services.scenes.sampling import sample
@@ -108,7 +109,7 @@ def _joint_replay_ms(configurations: int) -> float:
     for seed in range(configurations):
         scene = sample(SCOPE, 100 + seed, objects=3)
         t0 = time.perf_counter()
-        replay = JointReplay(scene)
+        replay = JointReplay(scene, waits)
         space = replay.planner.sequence_space()
         for sequence in sample_candidates(space, 100, seed=0):
             replay.makespan(sequence)
@@ -211,6 +212,7 @@ def main() -> None:
                 "sequences": [s.model_dump(mode="json") for s in sequences], "scope": SCOPE}
         http_ms, httpx_ms = _http(data, body, n // 2)
     joint_ms = _joint_replay_ms(1 if args.quick else 3)
+    waiting_ms = _joint_replay_ms(1 if args.quick else 3, waits=True)
     out: dict[str, Any] = {
         "rank100_p50_ms": round(float(np.percentile(rank_ms, 50)), 3),
         "rank100_p99_ms": round(float(np.percentile(rank_ms, 99)), 3),
@@ -221,6 +223,7 @@ def main() -> None:
         "forward100_p50_ms": round(float(np.percentile(forward_ms, 50)), 3),
         "forward100_eager_p50_ms": round(float(np.percentile(eager_ms, 50)), 3),
         "joint_replay100_ms": round(joint_ms, 1),
+        "waiting_replay100_ms": round(waiting_ms, 1),
         "http_over_in_process": round(float(np.median(http_ms) / np.median(rank_ms)), 2),
         "repetitions": n,
         "sequences": len(sequences),

@@ -5,7 +5,8 @@ Y_max are buffers, so one state dict is all a loaded model needs; and a learned 
 to the tokens, since a sequence's order is its priority and an encoder without positions cannot see it.
 With ``prior_column`` (the derived makespan proxy ``span``), a learned linear function of that column is
 added before the head's Tanh: the network learns what the geometric proxy misses, and where its correction
-is small it ranks like the proxy.
+is small it ranks like the proxy. ``prior_also`` adds more columns to that linear function (the waiting
+replay's beside the joint replay's: which of the two proxies ranks a family better is then learned).
 """
 
 from __future__ import annotations
@@ -42,13 +43,24 @@ class Architecture:
     prior_column: int | None = None
     """Input column whose standardised value, scaled and shifted by two learned numbers, is added to the
     head's output before its Tanh (None: the head alone)."""
+    prior_also: tuple[int, ...] = ()
+    """More input columns of the prior's linear function (with ``prior_column``)."""
+
+    def __post_init__(self) -> None:
+        if self.prior_also and self.prior_column is None:
+            raise ValueError("prior_also extends prior_column, which is not set")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Architecture:
-        return cls(**data)
+        return cls(**{**data, "prior_also": tuple(data.get("prior_also", ()))})
+
+    @property
+    def prior_columns(self) -> tuple[int, ...]:
+        """The columns of the prior's linear function, ``prior_column`` first (none without a prior)."""
+        return () if self.prior_column is None else (self.prior_column, *self.prior_also)
 
 
 class MakespanNet(nn.Module):
@@ -79,7 +91,7 @@ class MakespanNet(nn.Module):
             nn.ReLU(),
             nn.Linear(arch.head_hidden, 1),
         )
-        self.prior = nn.Linear(1, 1) if arch.prior_column is not None else None
+        self.prior = nn.Linear(len(arch.prior_columns), 1) if arch.prior_column is not None else None
         if self.prior is not None:
             nn.init.zeros_(self.prior.weight)
             nn.init.zeros_(self.prior.bias)
@@ -105,7 +117,7 @@ class MakespanNet(nn.Module):
         pooled = (encoded * valid).sum(dim=1) / valid.sum(dim=1).clamp(min=1.0)
         pre = self.head(pooled)
         if self.prior is not None:
-            pre = pre + self.prior(z[:, 0, self.arch.prior_column].unsqueeze(-1))
+            pre = pre + self.prior(z[:, 0, list(self.arch.prior_columns)])
         out: Tensor = torch.tanh(pre).squeeze(-1)
         return out
 

@@ -74,6 +74,9 @@ class TrainParams:
     waiting_replay: bool = False
     """With the joint replay: append the waiting replay's too (the same with its motions checked against the
     other robots, waiting for the way to clear, and failing where it does not: the arms' interference)."""
+    waiting_prior: bool = True
+    """With the waiting replay and the prior: the prior is a learned linear function of ``jspan``, ``wspan``
+    and ``w_fail`` (which replay ranks the scope better is learned), not of ``jspan`` alone."""
     failures_last: bool = False
     """With the pairwise objective: the sequences the planner failed on, in configurations it also solved, are
     pairs too, each slower than every success of its configuration (what the evaluation's time-to-best
@@ -202,12 +205,15 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
     width = len(columns(is_unified(params.scope), params.with_derived, params.joint_replay, params.waiting_replay))
     if split.train.features.x.shape[-1] != width:
         raise InvalidInputError(f"features have {split.train.features.x.shape[-1]} columns; scope needs {width}")
-    prior = None
+    prior: int | None = None
+    prior_also: tuple[int, ...] = ()
     if params.with_derived and params.span_prior:  # the joint replay's makespan is the nearer proxy where it is given
         names = columns(is_unified(params.scope), True, params.joint_replay, params.waiting_replay)
         prior = names.index("jspan" if params.joint_replay else "span")
+        if params.waiting_replay and params.waiting_prior:
+            prior_also = (names.index("wspan"), names.index("w_fail"))
     arch = Architecture(n_features=width, d_model=params.d_model, heads=params.heads, layers=params.layers,
-                        feedforward=2 * params.d_model, prior_column=prior)
+                        feedforward=2 * params.d_model, prior_column=prior, prior_also=prior_also)
     per_member = math.ceil(len(split.train) / params.batch_size) * params.epochs
     fits = []
     for m in range(params.members):

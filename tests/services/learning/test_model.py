@@ -3,6 +3,9 @@ head alone, and models saved before the prior existed load unchanged."""
 
 from __future__ import annotations
 
+import json
+
+import pytest
 import torch
 
 from services.learning.features import columns
@@ -47,3 +50,26 @@ def test_a_new_prior_starts_at_zero_and_a_net_without_one_keeps_the_old_keys() -
     with torch.no_grad():
         assert torch.allclose(with_prior.eval()(x, padding), plain.eval()(x, padding))
     assert Architecture.from_dict({"n_features": width}).prior_column is None
+
+
+def test_a_prior_of_several_columns_is_one_linear_function_of_them() -> None:
+    width = len(columns(False, True))
+    arch = Architecture(n_features=width, prior_column=SPAN, prior_also=(0, 2))
+    assert arch.prior_columns == (SPAN, 0, 2)
+    assert Architecture.from_dict(json.loads(json.dumps(arch.to_dict()))) == arch
+    net = MakespanNet(arch).eval()
+    assert net.prior is not None and net.prior.weight.shape == (1, 3)
+    x = torch.randn(4, 8, width)
+    padding = torch.zeros(4, 8, dtype=torch.bool)
+    with torch.no_grad():
+        last = net.head[-1]
+        assert isinstance(last, torch.nn.Linear)
+        last.weight.zero_()
+        last.bias.zero_()
+        net.prior.weight.copy_(torch.tensor([[0.3, -0.2, 0.1]]))
+        net.prior.bias.fill_(0.05)
+        y = net(x, padding)
+    expected = torch.tanh(0.3 * x[:, 0, SPAN] - 0.2 * x[:, 0, 0] + 0.1 * x[:, 0, 2] + 0.05)
+    assert torch.allclose(y, expected, atol=1e-6)
+    with pytest.raises(ValueError, match="prior_also extends prior_column"):
+        Architecture(n_features=width, prior_also=(0,))
