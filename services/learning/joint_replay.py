@@ -104,13 +104,15 @@ class JointReplay:
     """The replay of one configuration (``waits``: the waiting one); sequences already timed are remembered
     (the replay is deterministic)."""
 
-    def __init__(self, scene: SceneConfig, waits: bool = False) -> None:
+    def __init__(self, scene: SceneConfig, waits: bool = False, like: JointReplay | None = None) -> None:
         from services.planning.fast_checker import FastChecker
 
         self.waits = waits
         planner = TaskPlanner if waits else _UnobstructedPlanner
         motion = _waiting_motion if waits else _straight_motion
         self.planner = planner(scene, motion, FastChecker(scene), validate_plans=False)
+        if like is not None:  # the other replay of the scene: the same candidates, generated once
+            self.planner.share_candidates(like.planner)
         self._timed: dict[Sequence, float] = {}
         self._lock = threading.Lock()  # the planner's checkers hold state
 
@@ -139,7 +141,9 @@ def replay_of(scene: SceneConfig, waits: bool = False) -> JointReplay:
         if key in _replays:
             _replays.move_to_end(key)
             return _replays[key]
-    replay = JointReplay(scene, waits)
+    with _replays_lock:
+        other = _replays.get((key[0], not waits))
+    replay = JointReplay(scene, waits, like=other)
     with _replays_lock:
         replay = _replays.setdefault(key, replay)
         while len(_replays) > CACHED_SCENES:

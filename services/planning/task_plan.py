@@ -187,6 +187,16 @@ class TaskPlanner:
             out[obj.id] = Reach(start=frozenset(start), goal=frozenset(goal))
         return out
 
+    def share_candidates(self, other: TaskPlanner) -> None:
+        """Use ``other``'s candidate caches (grasp, place and handover configurations of the same scene, all
+        checked against the scene alone, so they do not depend on the motion planner or the plan state)."""
+        if other.scene.content_hash() != self.scene.content_hash():
+            raise ValueError("candidates are shared only between planners of one scene")
+        self._candidates = other._candidates
+        self._meetings = other._meetings
+        self._side_places = other._side_places
+        self._lb_places = other._lb_places
+
     def sequence_space(self) -> SequenceSpace:
         """The scene's valid sequences, with this planner's reach and task checks (and its candidates)."""
         return SequenceSpace(self.scene, self.reach(), allow=self.task_possible)

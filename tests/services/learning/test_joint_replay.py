@@ -125,3 +125,14 @@ def test_the_cache_keeps_the_latest_configurations(monkeypatch: pytest.MonkeyPat
     assert replay_of(scene) is first
     replay_of(sample("husky", 6))
     assert replay_of(scene) is not first
+
+
+def test_the_two_replays_of_a_scene_share_its_candidates(husky: tuple[SceneConfig, list[Sequence]]) -> None:
+    scene, seqs = husky
+    free = JointReplay(scene)
+    waiting = JointReplay(scene, waits=True, like=free)
+    assert waiting.planner._candidates is free.planner._candidates
+    alone = JointReplay(scene, waits=True)
+    np.testing.assert_array_equal([waiting.makespan(s) for s in seqs], [alone.makespan(s) for s in seqs])
+    with pytest.raises(ValueError, match="one scene"):
+        JointReplay(sample("husky", 6), like=free)
