@@ -93,7 +93,8 @@ class TrainRequest(_Strict):
     scope: str = "unified"
     force: bool = True
     epochs: int = Field(default=30, ge=1, le=10_000)
-    objective: str = Field(default="mse", description="mse, or pairwise")
+    objective: str = Field(default="pairwise", description="pairwise (mse plus a ranking loss within each "
+                           "configuration: the default of `retamp train` and of the refits), or mse")
     joint_replay: bool = Field(
         default=False,
         description="add the task planner's straight-move timing of each sequence to the features (ranking with "

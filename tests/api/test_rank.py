@@ -86,7 +86,7 @@ def test_models_registry_and_training_requests(
     res = client.post("/models/train", json={"scope": "conveyor", "epochs": 2}, headers=AUTH)
     assert res.status_code == 202 and res.json()["task"] == "retamp.train"
     (name, args), = recorder.sent
-    assert name == "retamp.train" and args[:4] == ("conveyor", True, 2, "mse") and args[5] is False
+    assert name == "retamp.train" and args[:4] == ("conveyor", True, 2, "pairwise") and args[5] is False
     joint = client.post("/models/train", json={"scope": "conveyor", "joint_replay": True}, headers=AUTH)
     assert joint.status_code == 202
     assert recorder.sent[-1][1][5] is True and recorder.sent[-1][1][6] is False

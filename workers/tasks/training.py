@@ -26,7 +26,7 @@ RECENT_MODELS = 50
 
 @shared_task(name=TRAIN, bind=True, max_retries=0)
 def train(
-    self: Task, scope: str, force: bool = False, epochs: int = 30, objective: str = "mse", request_id: str = "",
+    self: Task, scope: str, force: bool = False, epochs: int = 30, objective: str = "pairwise", request_id: str = "",
     joint_replay: bool = False, waiting_replay: bool = False,
 ) -> str:
     """Returns the new model's version, ``"up to date"`` or the version an earlier delivery made."""
