@@ -84,7 +84,12 @@ def evaluate(
                 else:
                     evaluation = run(store, params, models, show)
             summaries = summarise(evaluation.runs, models)
-            files = eval_report.write(out, params, evaluation, summaries, training, time.perf_counter() - started)
+            elapsed = time.perf_counter() - started
+            if replayed is not None:
+                files = eval_report.write(out, params, evaluation, summaries, training,
+                                          float(replayed.get("wall_s", 0.0)), replay_s=elapsed)
+            else:
+                files = eval_report.write(out, params, evaluation, summaries, training, elapsed)
     except Exception as exc:
         handle_errors(exc)
     print_json(json_safe({

@@ -34,9 +34,11 @@ from services.learning.ranking import Ranker
 FILE = "outcomes.json"
 
 
-def to_json(params: EvalParams, evaluation: Evaluation) -> dict[str, Any]:
+def to_json(params: EvalParams, evaluation: Evaluation, wall_s: float) -> dict[str, Any]:
+    """``wall_s``: the wall time of the evaluation that planned the attempts (kept through replays)."""
     return {
         "params": params.__dict__,
+        "wall_s": wall_s,
         "skipped": [s.__dict__ for s in evaluation.skipped],
         "configurations": [
             {

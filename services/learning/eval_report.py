@@ -110,8 +110,10 @@ def goals(summaries: list[ModelSummary]) -> dict[str, Any]:
 
 def write(
     out_dir: Path, params: EvalParams, evaluation: Evaluation, summaries: list[ModelSummary],
-    training: dict[str, Any], wall_s: float,
+    training: dict[str, Any], wall_s: float, replay_s: float | None = None,
 ) -> list[Path]:
+    """``wall_s``: the wall time of the planning; ``replay_s``: with ``--replay``, the time the models took to
+    rank the stored attempts (nothing was planned)."""
     runs = evaluation.runs
     files = []
     for i, run in enumerate(runs):
@@ -129,6 +131,7 @@ def write(
         "family": params.family,
         "params": params.__dict__,
         "wall_s": round(wall_s, 1),
+        "replay_s": None if replay_s is None else round(replay_s, 1),
         "planning_s": round(sum(r.planning_s for r in runs), 1),
         "skipped_configurations": [s.__dict__ for s in evaluation.skipped],
         "configurations": [
@@ -157,7 +160,7 @@ def write(
     write_durable(path, report_md(summary).encode())
     files.append(path)
     path = out_dir / eval_outcomes.FILE
-    write_durable(path, (json.dumps(json_safe(eval_outcomes.to_json(params, evaluation))) + "\n").encode())
+    write_durable(path, (json.dumps(json_safe(eval_outcomes.to_json(params, evaluation, wall_s))) + "\n").encode())
     files.append(path)
     return files
 
@@ -171,7 +174,10 @@ def report_md(summary: dict[str, Any]) -> str:
         f"each, {p['repeats']} repeats; every candidate planned from scratch once per repeat "
         f"(limit {p['sequence_budget_s']} s per sequence); planning took {summary['planning_s']} s of "
         f"{summary['wall_s']} s wall time"
-        + (f" ({p['workers']} worker processes side by side)." if p.get("workers", 1) > 1 else "."),
+        + (f" ({p['workers']} worker processes side by side)." if p.get("workers", 1) > 1 else ".")
+        + ("" if summary.get("replay_s") is None else
+           f" These attempts were stored by that evaluation and ranked again by the models here in "
+           f"{summary['replay_s']} s, planning nothing."),
         "",
         *_skipped_md(summary["skipped_configurations"], p["min_valid"]),
         "## Training data",

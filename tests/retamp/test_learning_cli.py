@@ -101,6 +101,8 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     replayed = json.loads((again / "summary.json").read_text())
     assert replayed["models"][version]["per_configuration"] == summary["models"][version]["per_configuration"]
     assert replayed["params"] == summary["params"] and replayed["baseline"] == summary["baseline"]
+    assert replayed["wall_s"] == summary["wall_s"] and summary["replay_s"] is None and replayed["replay_s"] > 0
+    assert "ranked again by the models here" in (again / "report.md").read_text()
     res = runner.invoke(app, ["evaluate", "--family", "husky", "--replay", str(out), "--out", str(again),
                               "--data", str(data)])
     assert res.exit_code == 1 and "holds a 'conveyor' evaluation, not 'husky'" in _flat(res.output)
