@@ -2,8 +2,8 @@
 
 ``span`` (:mod:`services.learning.derived`) replays a sequence with straight tool moves at unit speed and
 no collisions; ``jspan`` (:mod:`services.learning.joint_replay`) is the task planner's own timing of it with
-straight, unobstructed joint moves, ``wspan`` the same with the moves checked and waiting for the way to
-clear (failures ranked last: the arms' interference). Ordering candidates by any of them needs no training.
+straight, unobstructed joint moves; the waiting replay's order is by its blocked moves (the arms'
+interference), fewer first, then by its makespan ``wspan``. Ordering candidates by any of them needs no training.
 The evaluation ranks with all three beside every model, so a report says how much the network adds to the
 geometry it is given.
 """
@@ -33,12 +33,26 @@ def span_proxy(scene: SceneConfig, sequences: Iterable[Sequence]) -> np.ndarray:
     return features.x[:, 0, _SPAN].astype(np.float64)
 
 
-def jspan_proxy(scene: SceneConfig, sequences: Iterable[Sequence], waits: bool = False) -> np.ndarray:
-    """The joint replay's makespan of each sequence (steps; ``waits``: the waiting replay's); one it finds no
-    way for counts as twice the slowest it timed, so it is ranked last."""
+def jspan_proxy(scene: SceneConfig, sequences: Iterable[Sequence]) -> np.ndarray:
+    """The joint replay's makespan of each sequence (steps); one it finds no way for counts as twice the
+    slowest it timed, so it is ranked last."""
     from services.learning.joint_replay import joint_columns
 
-    cols = joint_columns(scene, sequences, waits).astype(np.float64)
+    cols = joint_columns(scene, sequences).astype(np.float64)
     failed = cols[:, 1] > 0
     slowest = float(cols[~failed, 0].max()) if (~failed).any() else 1.0
     return np.where(failed, 2.0 * slowest, cols[:, 0])
+
+
+def wspan_proxy(scene: SceneConfig, sequences: Iterable[Sequence]) -> np.ndarray:
+    """A score ordering sequences by the waiting replay's blocked moves, then its makespan (each blocked move
+    outweighs any makespan); one the replay finds no way for is ranked last."""
+    from services.learning.joint_replay import joint_columns
+
+    seqs = list(sequences)
+    waiting = joint_columns(scene, seqs, waits=True).astype(np.float64)
+    failed = joint_columns(scene, seqs)[:, 1] > 0
+    slowest = float(waiting[~failed, 0].max()) if (~failed).any() else 1.0
+    score = waiting[:, 1] * (slowest + 1.0) + waiting[:, 0]
+    worst = float(score[~failed].max()) if (~failed).any() else 1.0
+    return np.where(failed, 2.0 * worst, score)

@@ -13,14 +13,15 @@ except where the arms' interference decides whether and how slowly a sequence is
 out; it costs the planner's candidate generation (IK and collision checks, once per configuration) and tens
 of milliseconds a sequence.
 
-The *waiting* replay (``waits=True``) keeps what the free one leaves out: the planner's checked contact moves
-and dwells, and motions that are straight joint moves checked against the scene and the other robots'
-planned motions, after the shortest of :data:`WAITS` that frees them (the real planner searches around a
-robot in the way; this one only waits for it to leave). Where no wait frees a motion the planner tries its
-other candidates, and a sequence none of them frees is a failure. It carries the arms' interference: on
-husky, where two arms on one base decide whether a sequence is planned at all, the sequences it fails on
-were the ones the real planner mostly failed on, and its makespans order the rest better than the free
-replay's; elsewhere the free replay orders them better. A few hundred milliseconds a sequence (the checks).
+The *waiting* replay (``waits=True``) adds what the free one leaves out, the arms' interference: every
+motion is a straight joint move checked against the scene and the other robots' planned motions, started
+after the shortest of :data:`WAITS` that frees it, and the contact moves and dwells are checked as the
+planner checks them. A move that nothing frees (where the real planner has to search around a robot in the
+way, or gives up on a candidate) is made anyway and counted as *blocked*: ``w_blocked`` says how often the
+sequence runs into another robot, ``wspan`` how long it takes with the waits. Failing a sequence at its
+first blocked move instead made the replay fail every candidate of most held-out husky configurations,
+where the real planner found detours for a third of them, and so told those candidates apart by nothing.
+Tens to a couple of hundred milliseconds a sequence (the checks).
 """
 
 from __future__ import annotations
@@ -37,14 +38,17 @@ from schemas import SceneConfig, Sequence
 from schemas.trajectory import NOT_HELD
 from services.planning.motion import MotionQuery, densify, min_steps_to
 from services.planning.task_plan import TaskPlanner, TaskPlanningError
-from services.planning.tracks import Track
+from services.planning.tracks import PlanState, Track
 
 JOINT_COLUMNS: tuple[str, ...] = ("jspan", "j_fail")
 """``jspan``: the replay's makespan (steps; :data:`FAILED_STEPS` where it finds no way); ``j_fail``: 1 where it
 finds none (no collision-free grasp, handover or place configuration for a task), else 0. The same on every
 task row."""
-WAIT_COLUMNS: tuple[str, ...] = ("wspan", "w_fail")
-"""The same two of the waiting replay."""
+WAIT_COLUMNS: tuple[str, ...] = ("wspan", "w_blocked")
+"""``wspan``: the waiting replay's makespan (steps; :data:`FAILED_STEPS` where the free replay finds no way);
+``w_blocked``: how many of its moves no wait freed (0 where it finds no way). The same on every task row."""
+BLOCKED = " (blocked)"
+"""Appended to the label of an action the waiting replay made although nothing freed it."""
 WAITS = (0, 5, 10, 20, 40, 80)
 """Steps the waiting replay's robot stands still before its straight move, tried shortest first."""
 FAILED_STEPS = 5000.0
@@ -100,6 +104,56 @@ class _UnobstructedPlanner(TaskPlanner):
         return np.repeat(track.q_end[None], max(steps, 0) + 1, axis=0)
 
 
+class _WaitingPlanner(TaskPlanner):
+    """The task planner with straight motions that wait for the way to clear, its own checked contact moves and
+    dwells, and every move that nothing frees made anyway, its action labelled :data:`BLOCKED` (the label
+    keeps the count with the plan state, so the planner's prefix cache carries it to later sequences)."""
+
+    _blocked_next = False
+
+    def _motion(self, query: MotionQuery) -> NDArray[np.float64]:
+        path = _waiting_motion(query)
+        if path is None:
+            self._blocked_next = True
+            return _straight_motion(query)
+        return path
+
+    def _straight(
+        self, r: int, track: Track, waypoints: list[NDArray[np.float64]], held: int, ignore: int = NOT_HELD,
+        rel: NDArray[np.float64] | None = None, allow_support: bool = False,
+        touch: Literal["end", "start"] | None = None,
+    ) -> NDArray[np.float64]:
+        path = super()._straight(r, track, waypoints, held, ignore, rel, allow_support, touch)
+        if path is None:
+            self._blocked_next = True
+            return densify(np.array(waypoints), self.vmax[r])
+        return path
+
+    def _dwell(
+        self, r: int, track: Track, steps: int, held: int, ignore: int = NOT_HELD,
+        rel: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        path = super()._dwell(r, track, steps, held, ignore, rel)
+        if path is None:
+            self._blocked_next = True
+            return np.repeat(track.q_end[None], max(steps, 0) + 1, axis=0)
+        return path
+
+    def _append(
+        self, track: Track, path: NDArray[np.float64], held: int, kind: str, oid: str | None, index: int | None,
+        label: str,
+    ) -> Track:
+        if self._blocked_next:
+            self._blocked_next = False
+            label += BLOCKED
+        return super()._append(track, path, held, kind, oid, index, label)
+
+
+def blocked_moves(state: PlanState) -> int:
+    """Actions of ``state`` that the waiting replay made although nothing freed them."""
+    return sum(a.label.endswith(BLOCKED) for track in state.tracks for a in track.actions)
+
+
 class JointReplay:
     """The replay of one configuration (``waits``: the waiting one); sequences already timed are remembered
     (the replay is deterministic)."""
@@ -108,24 +162,29 @@ class JointReplay:
         from services.planning.fast_checker import FastChecker
 
         self.waits = waits
-        planner = TaskPlanner if waits else _UnobstructedPlanner
-        motion = _waiting_motion if waits else _straight_motion
-        self.planner = planner(scene, motion, FastChecker(scene), validate_plans=False)
+        planner = _WaitingPlanner if waits else _UnobstructedPlanner
+        self.planner = planner(scene, _straight_motion, FastChecker(scene), validate_plans=False)
         if like is not None:  # the other replay of the scene: the same candidates, generated once
             self.planner.share_candidates(like.planner)
-        self._timed: dict[Sequence, float] = {}
+        self._timed: dict[Sequence, tuple[float, int]] = {}
         self._lock = threading.Lock()  # the planner's checkers hold state
 
     def makespan(self, sequence: Sequence) -> float:
         """Steps until the last robot is home, or NaN where the planner finds no configuration for a task."""
+        return self.timing(sequence)[0]
+
+    def timing(self, sequence: Sequence) -> tuple[float, int]:
+        """The makespan (NaN where the planner finds no configuration for a task) and the blocked moves (0
+        in the free replay)."""
         with self._lock:
             if sequence not in self._timed:
                 if len(self.planner.cache) > KEPT_PREFIXES:
                     self.planner.cache = {((), frozenset()): self.planner.initial}
                 try:
-                    self._timed[sequence] = float(self.planner.planned_state(sequence).horizon())
+                    state = self.planner.planned_state(sequence)
+                    self._timed[sequence] = (float(state.horizon()), blocked_moves(state))
                 except TaskPlanningError:
-                    self._timed[sequence] = float("nan")
+                    self._timed[sequence] = (float("nan"), 0)
             return self._timed[sequence]
 
 
@@ -152,9 +211,10 @@ def replay_of(scene: SceneConfig, waits: bool = False) -> JointReplay:
 
 
 def joint_columns(scene: SceneConfig, sequences: Iterable[Sequence], waits: bool = False) -> NDArray[np.float32]:
-    """B×2: each sequence's replay makespan and failure flag (:data:`JOINT_COLUMNS`; ``waits``: the waiting
-    replay's, :data:`WAIT_COLUMNS`)."""
+    """B×2: each sequence's replay makespan and failure flag (:data:`JOINT_COLUMNS`), or with ``waits`` the
+    waiting replay's makespan and blocked moves (:data:`WAIT_COLUMNS`)."""
     replay = replay_of(scene, waits)
-    spans = np.array([replay.makespan(s) for s in sequences], dtype=np.float64).reshape(-1)
-    failed = np.isnan(spans)
-    return np.stack([np.where(failed, FAILED_STEPS, spans), failed.astype(np.float64)], axis=-1).astype(np.float32)
+    timings = np.array([replay.timing(s) for s in sequences], dtype=np.float64).reshape(-1, 2)
+    failed = np.isnan(timings[:, 0])
+    second = timings[:, 1] if waits else failed.astype(np.float64)
+    return np.stack([np.where(failed, FAILED_STEPS, timings[:, 0]), second], axis=-1).astype(np.float32)

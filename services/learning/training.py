@@ -73,10 +73,10 @@ class TrainParams:
     planner's timing of the sequence with straight joint moves), at tens of milliseconds a sequence."""
     waiting_replay: bool = False
     """With the joint replay: append the waiting replay's too (the same with its motions checked against the
-    other robots, waiting for the way to clear, and failing where it does not: the arms' interference)."""
+    other robots, waiting for the way to clear, and counting the moves nothing frees: the arms' interference)."""
     waiting_prior: bool = True
     """With the waiting replay and the prior: the prior is a learned linear function of ``jspan``, ``wspan``
-    and ``w_fail`` (which replay ranks the scope better is learned), not of ``jspan`` alone."""
+    and ``w_blocked`` (which replay ranks the scope better is learned), not of ``jspan`` alone."""
     failures_last: bool = False
     """With the pairwise objective: the sequences the planner failed on, in configurations it also solved, are
     pairs too, each slower than every success of its configuration (what the evaluation's time-to-best
@@ -211,7 +211,7 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
         names = columns(is_unified(params.scope), True, params.joint_replay, params.waiting_replay)
         prior = names.index("jspan" if params.joint_replay else "span")
         if params.waiting_replay and params.waiting_prior:
-            prior_also = (names.index("wspan"), names.index("w_fail"))
+            prior_also = (names.index("wspan"), names.index("w_blocked"))
     arch = Architecture(n_features=width, d_model=params.d_model, heads=params.heads, layers=params.layers,
                         feedforward=2 * params.d_model, prior_column=prior, prior_also=prior_also)
     per_member = math.ceil(len(split.train) / params.batch_size) * params.epochs

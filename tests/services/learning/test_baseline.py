@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from schemas import Pose, Sequence, Task
-from services.learning.baseline import jspan_proxy, span_proxy
+from services.learning.baseline import jspan_proxy, span_proxy, wspan_proxy
 from services.learning.joint_replay import JointReplay
 from services.planning.warmup import compile_scene
 
@@ -31,5 +31,5 @@ def test_the_joint_baseline_times_what_it_can_and_ranks_the_rest_last() -> None:
     seqs = [_seq(("a", "vacuum"), ("b", "gripper")), _seq(("a", "gripper"), ("b", "vacuum"))]
     timed, failed = jspan_proxy(moved, seqs)
     assert np.isfinite(timed) and timed > 0 and failed == 2.0 * timed
-    timed, failed = jspan_proxy(moved, seqs, waits=True)
+    timed, failed = wspan_proxy(moved, seqs)
     assert timed >= JointReplay(moved).makespan(seqs[0]) and failed == 2.0 * timed

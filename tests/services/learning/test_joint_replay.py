@@ -87,18 +87,20 @@ def test_a_models_width_names_its_feature_set() -> None:
         columns(False, True, False, True)
 
 
-def test_the_waiting_replay_fails_where_the_free_one_lets_arms_pass_through_each_other(
+def test_the_waiting_replay_counts_where_the_free_one_lets_arms_pass_through_each_other(
     husky: tuple[SceneConfig, list[Sequence]],
 ) -> None:
     scene, seqs = husky
     free = joint_columns(scene, seqs)
     waiting = joint_columns(scene, seqs, waits=True)
     assert replay_of(scene, waits=True) is not replay_of(scene)
-    timed = (waiting[:, 1] == 0) & (free[:, 1] == 0)
-    assert timed.any() and (waiting[timed, 0] >= free[timed, 0]).all()  # checks and waits never make it faster
-    assert (waiting[:, 1] >= free[:, 1]).all()  # what the free replay cannot place, the waiting one cannot either
-    assert (waiting[:, 1] > free[:, 1]).any()  # two arms on one base: some sequences only the free replay times
-    assert (waiting[waiting[:, 1] > 0, 0] == FAILED_STEPS).all()
+    state = replay_of(scene, waits=True).planner.planned_state(seqs[int(np.argmax(waiting[:, 1]))])
+    assert joint_replay.blocked_moves(state) == int(waiting[:, 1].max())
+    failed = free[:, 1] > 0
+    assert (~failed).any() and (waiting[~failed, 0] >= free[~failed, 0]).all()  # the same choices, and waits
+    assert (waiting[failed] == [FAILED_STEPS, 0.0]).all()  # no configuration for a task: no way for either
+    assert (waiting[~failed, 1] > 0).any()  # two arms on one base: some sequences run into the other arm
+    assert len(set(waiting[~failed, 1].tolist())) > 1  # and some more often than others
     again = JointReplay(scene, waits=True)
     np.testing.assert_array_equal([again.makespan(s) for s in reversed(seqs)][::-1],
                                   [replay_of(scene, waits=True).makespan(s) for s in seqs])
