@@ -111,6 +111,10 @@ class _WaitingPlanner(TaskPlanner):
 
     _blocked_next = False
 
+    def planned_state(self, sequence: Sequence) -> PlanState:
+        self._blocked_next = False  # a sequence given up on after a blocked move left it set
+        return super().planned_state(sequence)
+
     def _motion(self, query: MotionQuery) -> NDArray[np.float64]:
         path = _waiting_motion(query)
         if path is None:
