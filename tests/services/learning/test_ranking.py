@@ -92,45 +92,33 @@ def test_the_active_version_is_asked_again_only_after_a_commit(
     assert asked == ["conveyor", "conveyor"]
 
 
-def test_a_model_trained_with_the_joint_replay_ranks_with_it(
-    store: DatasetStore, configs: list[ConfigurationRecord]
+@pytest.mark.parametrize("waits", [False, True], ids=["joint", "joint-and-waiting"])
+def test_a_model_trained_with_the_replays_ranks_with_them(
+    store: DatasetStore, configs: list[ConfigurationRecord], waits: bool
 ) -> None:
     from services.learning.features import columns
     from services.learning.trainer import train_and_register
     from services.learning.training import TrainParams
     from tests.services.learning.conftest import TINY
 
-    joint = train_and_register(store, TrainParams(scope="conveyor", joint_replay=True, **TINY)).record  # type: ignore[arg-type]
+    params = TrainParams(scope="conveyor", joint_replay=True, waiting_replay=waits, **TINY)  # type: ignore[arg-type]
+    model = train_and_register(store, params).record
     ranker = Ranker(store)
-    assert ranker.net(joint).arch.n_features == len(columns(False, True, True))
-    assert ranker.net(joint).arch.prior_column == columns(False, True, True).index("jspan")
+    names = columns(False, True, True, waits)
+    arch = ranker.net(model).arch
+    assert arch.n_features == len(names) and arch.prior_column == names.index("jspan")
+    assert arch.prior_also == ((names.index("wspan"), names.index("w_blocked")) if waits else ())
     scene = configs[0].scene_config()
     seqs = factory.sequences(("r0", "r1"), ("b0", "b1"))
-    first = ranker.rank(scene, seqs, version=joint.version)
-    assert first.model_version == joint.version and len(first.ranked) == len(seqs)
-    assert [r.predicted_makespan for r in Ranker(store).rank(scene, seqs, version=joint.version).ranked] == [
+    first = ranker.rank(scene, seqs, version=model.version)
+    assert first.model_version == model.version and len(first.ranked) == len(seqs)
+    assert [r.predicted_makespan for r in Ranker(store).rank(scene, seqs, version=model.version).ranked] == [
         r.predicted_makespan for r in first.ranked
     ]
 
 
-def test_a_model_trained_with_the_waiting_replay_ranks_with_it(
-    store: DatasetStore, configs: list[ConfigurationRecord]
-) -> None:
-    from services.learning.features import columns
-    from services.learning.trainer import train_and_register
+def test_the_waiting_replay_needs_the_joint_one() -> None:
     from services.learning.training import TrainParams
-    from tests.services.learning.conftest import TINY
 
     with pytest.raises(InvalidInputError, match="waiting_replay needs joint_replay"):
         TrainParams(scope="conveyor", waiting_replay=True)
-    params = TrainParams(scope="conveyor", joint_replay=True, waiting_replay=True, **TINY)  # type: ignore[arg-type]
-    both = train_and_register(store, params).record
-    ranker = Ranker(store)
-    assert ranker.net(both).arch.n_features == len(columns(False, True, True, True))
-    scene = configs[0].scene_config()
-    seqs = factory.sequences(("r0", "r1"), ("b0", "b1"))
-    first = ranker.rank(scene, seqs, version=both.version)
-    assert first.model_version == both.version and len(first.ranked) == len(seqs)
-    assert [r.predicted_makespan for r in Ranker(store).rank(scene, seqs, version=both.version).ranked] == [
-        r.predicted_makespan for r in first.ranked
-    ]
