@@ -9,7 +9,7 @@ are then replayed over that repeat's outcomes: each order is the same planner ru
 visited in another order, so the three Makespan–Time curves of a repeat differ only by the order (a paired
 comparison). Random orders are drawn per repeat.
 
-Per configuration and model (and the untrained ``span`` baseline, :mod:`services.learning.baseline`):
+Per configuration and model (and the untrained baselines, :mod:`services.learning.baseline`):
 Spearman ρ and Kendall τ-b between the predicted makespans and the planned ones (the median over repeats
 of each candidate's valid plans; candidates never planned are left out), top-1 regret (the planned
 makespan of the predicted-best candidate over the best), and per order the time-to-best: compute time
