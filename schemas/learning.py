@@ -103,7 +103,7 @@ class TrainRequest(_Strict):
     waiting_replay: bool = Field(
         default=False,
         description="with joint_replay: add its timing with the motions checked against the other robots and "
-        "waiting for the way to clear (the arms' interference; ranking then costs ~60 ms more a sequence)",
+        "waiting for the way to clear (the arms' interference; ranking then costs tens of ms more a sequence)",
     )
 
 

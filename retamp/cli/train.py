@@ -46,7 +46,7 @@ def train(
     waiting_replay: Annotated[
         bool, typer.Option("--waiting-replay", help="with --joint-replay: add its timing with the motions checked "
                            "against the other robots and waiting for the way to clear (the arms' interference; "
-                           "~60 ms a sequence to rank)")
+                           "tens of ms more a sequence to rank)")
     ] = False,
     activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
     data: DataOption = None,
