@@ -86,6 +86,14 @@ def _waiting_motion(query: MotionQuery) -> NDArray[np.float64] | None:
     return None
 
 
+def _unchecked_straight(waypoints: list[NDArray[np.float64]], vmax: NDArray[np.float64]) -> NDArray[np.float64]:
+    return densify(np.array(waypoints), vmax)
+
+
+def _standing(track: Track, steps: int) -> NDArray[np.float64]:
+    return np.repeat(track.q_end[None], max(steps, 0) + 1, axis=0)
+
+
 class _UnobstructedPlanner(TaskPlanner):
     """The task planner with its contact moves (descend, lift, place, retreat) straight and never waiting, and
     its robots free to stand still wherever they are (the other robots' straight moves pass through them)."""
@@ -95,13 +103,13 @@ class _UnobstructedPlanner(TaskPlanner):
         rel: NDArray[np.float64] | None = None, allow_support: bool = False,
         touch: Literal["end", "start"] | None = None,
     ) -> NDArray[np.float64]:
-        return densify(np.array(waypoints), self.vmax[r])
+        return _unchecked_straight(waypoints, self.vmax[r])
 
     def _dwell(
         self, r: int, track: Track, steps: int, held: int, ignore: int = NOT_HELD,
         rel: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
-        return np.repeat(track.q_end[None], max(steps, 0) + 1, axis=0)
+        return _standing(track, steps)
 
 
 class _WaitingPlanner(TaskPlanner):
@@ -116,7 +124,7 @@ class _WaitingPlanner(TaskPlanner):
         return super().planned_state(sequence)
 
     def _motion(self, query: MotionQuery) -> NDArray[np.float64]:
-        path = _waiting_motion(query)
+        path = super()._motion(query)  # the waiting motion, the planner's own
         if path is None:
             self._blocked_next = True
             return _straight_motion(query)
@@ -130,7 +138,7 @@ class _WaitingPlanner(TaskPlanner):
         path = super()._straight(r, track, waypoints, held, ignore, rel, allow_support, touch)
         if path is None:
             self._blocked_next = True
-            return densify(np.array(waypoints), self.vmax[r])
+            return _unchecked_straight(waypoints, self.vmax[r])
         return path
 
     def _dwell(
@@ -140,7 +148,7 @@ class _WaitingPlanner(TaskPlanner):
         path = super()._dwell(r, track, steps, held, ignore, rel)
         if path is None:
             self._blocked_next = True
-            return np.repeat(track.q_end[None], max(steps, 0) + 1, axis=0)
+            return _standing(track, steps)
         return path
 
     def _append(
@@ -167,7 +175,8 @@ class JointReplay:
 
         self.waits = waits
         planner = _WaitingPlanner if waits else _UnobstructedPlanner
-        self.planner = planner(scene, _straight_motion, FastChecker(scene), validate_plans=False)
+        motion = _waiting_motion if waits else _straight_motion
+        self.planner = planner(scene, motion, FastChecker(scene), validate_plans=False)
         if like is not None:  # the other replay of the scene: the same candidates, generated once
             self.planner.share_candidates(like.planner)
         self._timed: dict[Sequence, tuple[float, int]] = {}
