@@ -44,7 +44,7 @@ def evaluate(
     from retamp.errors import InvalidInputError
     from services.dataset.store import open_store
     from services.learning import eval_outcomes, eval_report, registry
-    from services.learning.baseline import JOINT_BASELINE, WAITING_BASELINE
+    from services.learning.baseline import BASELINES
     from services.learning.errors import NoActiveModelError
     from services.learning.evaluation import EvalParams, run, summarise, summarise_baseline, training_facts
     from services.learning.jsonable import json_safe
@@ -85,20 +85,15 @@ def evaluate(
                     evaluation = run(store, params, models, show)
             summaries = summarise(evaluation.runs, models)
             elapsed = time.perf_counter() - started
-            if replayed is not None:
-                files = eval_report.write(out, params, evaluation, summaries, training,
-                                          float(replayed.get("wall_s", 0.0)), replay_s=elapsed)
-            else:
-                files = eval_report.write(out, params, evaluation, summaries, training, elapsed)
+            wall_s, replay_s = (elapsed, None) if replayed is None else (float(replayed.get("wall_s", 0.0)), elapsed)
+            files = eval_report.write(out, params, evaluation, summaries, training, wall_s, replay_s)
     except Exception as exc:
         handle_errors(exc)
     print_json(json_safe({
         "family": family,
         "skipped_configurations": len(evaluation.skipped),
         "models": {s.version: {"objective": s.objective, **s.medians()} for s in summaries},
-        "baseline": summarise_baseline(evaluation.runs).medians(),
-        "joint_baseline": summarise_baseline(evaluation.runs, JOINT_BASELINE).medians(),
-        "waiting_baseline": summarise_baseline(evaluation.runs, WAITING_BASELINE).medians(),
+        **{b.key: summarise_baseline(evaluation.runs, b.name).medians() for b in BASELINES},
         "goals": eval_report.goals(summaries),
         "files": [str(f) for f in files],
     }))

@@ -10,7 +10,8 @@ geometry it is given.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -56,3 +57,21 @@ def wspan_proxy(scene: SceneConfig, sequences: Iterable[Sequence]) -> np.ndarray
     score = waiting[:, 1] * (slowest + 1.0) + waiting[:, 0]
     worst = float(score[~failed].max()) if (~failed).any() else 1.0
     return np.where(failed, 2.0 * worst, score)
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """One untrained order: the name its predictions go by, its key in ``summary.json``, its report label."""
+
+    name: str
+    key: str
+    label: str
+    proxy: Callable[[SceneConfig, Iterable[Sequence]], np.ndarray]
+
+
+BASELINES: tuple[Baseline, ...] = (
+    Baseline(BASELINE, "baseline", "`span` proxy", span_proxy),
+    Baseline(JOINT_BASELINE, "joint_baseline", "`jspan` joint replay", jspan_proxy),
+    Baseline(WAITING_BASELINE, "waiting_baseline", "`wspan` waiting replay", wspan_proxy),
+)
+"""Every baseline the evaluation ranks with, in report order."""

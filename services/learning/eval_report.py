@@ -17,7 +17,7 @@ import numpy as np
 
 from services.dataset.fsutil import write_durable
 from services.learning import eval_outcomes
-from services.learning.baseline import BASELINE, JOINT_BASELINE, WAITING_BASELINE
+from services.learning.baseline import BASELINES
 from services.learning.curves import save_png
 from services.learning.evaluation import (
     ORDERS,
@@ -121,10 +121,9 @@ def write(
             title = (f"{params.family} configuration {i} ({len(run.scene.robots)} robots, {len(run.scene.objects)} "
                      f"objects), model {s.version} ({s.objective})")
             files.append(makespan_figure(run, s.version, title, out_dir / f"makespan_config{i}_{s.version}.png"))
-    base, joint = summarise_baseline(runs), summarise_baseline(runs, JOINT_BASELINE)
-    waiting = summarise_baseline(runs, WAITING_BASELINE)
+    baselines = [summarise_baseline(runs, b.name) for b in BASELINES]
     held_out = f"{len(runs)} held-out configuration{'' if len(runs) == 1 else 's'}"
-    files.append(ranking_figure([*summaries, base, joint, waiting], f"{params.family}: {held_out}",
+    files.append(ranking_figure([*summaries, *baselines], f"{params.family}: {held_out}",
                                 out_dir / "ranking.png"))
     repeatability = [r.repeatability() for r in runs]
     summary = {
@@ -144,12 +143,8 @@ def write(
         "median_repeat_spearman": _median(repeatability),
         "models": {s.version: {"scope": s.scope, "objective": s.objective, "medians": s.medians(),
                                "per_configuration": s.per_configuration} for s in summaries},
-        "baseline": {"name": BASELINE, "medians": base.medians(),
-                     "per_configuration": base.per_configuration},
-        "joint_baseline": {"name": JOINT_BASELINE, "medians": joint.medians(),
-                           "per_configuration": joint.per_configuration},
-        "waiting_baseline": {"name": WAITING_BASELINE, "medians": waiting.medians(),
-                             "per_configuration": waiting.per_configuration},
+        **{b.key: {"name": b.name, "medians": s.medians(), "per_configuration": s.per_configuration}
+           for b, s in zip(BASELINES, baselines, strict=True)},
         "goals": goals(summaries),
         "training": training,
     }
@@ -196,9 +191,8 @@ def report_md(summary: dict[str, Any]) -> str:
               "|---|---|---|---|---|---|---|---|---|"]
     for version, m in summary["models"].items():
         lines.append(_row(f"`{version}`", m["objective"], m["medians"]))
-    lines.append(_row("baseline: `span` proxy, untrained", "–", summary["baseline"]["medians"]))
-    lines.append(_row("baseline: `jspan` joint replay, untrained", "–", summary["joint_baseline"]["medians"]))
-    lines.append(_row("baseline: `wspan` waiting replay, untrained", "–", summary["waiting_baseline"]["medians"]))
+    for b in BASELINES:
+        lines.append(_row(f"baseline: {b.label}, untrained", "–", summary[b.key]["medians"]))
     lines += ["", "The planner's own repeatability (median over configurations of ρ between one repeat's makespans "
               f"and the median of the others'): {_f(summary['median_repeat_spearman'])}.", "", "## Goals", ""]
     for version, g in summary["goals"].items():

@@ -30,14 +30,7 @@ from retamp.errors import InvalidInputError, RetampError
 from schemas import SceneConfig, Sequence
 from schemas.records import ConfigurationRecord, ModelRecord
 from services.dataset.store import DatasetStore
-from services.learning.baseline import (
-    BASELINE,
-    JOINT_BASELINE,
-    WAITING_BASELINE,
-    jspan_proxy,
-    span_proxy,
-    wspan_proxy,
-)
+from services.learning.baseline import BASELINE, BASELINES
 from services.learning.candidates import sample_candidates, sequence_space
 from services.learning.rank_metrics import kendall, spearman, time_to_best, top1_regret
 from services.learning.ranking import Ranker
@@ -335,9 +328,8 @@ def predictions_of(
 ) -> dict[str, np.ndarray]:
     """Each model's predicted makespans of ``candidates``, and the untrained baselines'."""
     predictions = {m.version: ranker.predict(m, scene, candidates) for m in models}
-    predictions[BASELINE] = span_proxy(scene, candidates)
-    predictions[JOINT_BASELINE] = jspan_proxy(scene, candidates)
-    predictions[WAITING_BASELINE] = wspan_proxy(scene, candidates)
+    for baseline in BASELINES:
+        predictions[baseline.name] = baseline.proxy(scene, candidates)
     return predictions
 
 
