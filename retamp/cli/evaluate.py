@@ -36,6 +36,10 @@ def evaluate(
         Path | None, typer.Option(help="rank the attempts of an earlier evaluation (its --out folder) with the given "
                           "models instead of planning; its parameters replace the planning options")
     ] = None,
+    baselines_only: Annotated[
+        bool, typer.Option(help="plan with no model, ranking by the untrained baselines alone; models rank the "
+                          "attempts later with --replay")
+    ] = False,
     data: DataOption = None,
 ) -> None:
     """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best.
@@ -60,7 +64,12 @@ def evaluate(
         if replayed is not None and replayed["params"].get("family") != family:
             raise InvalidInputError(f"{replay} holds a {replayed['params'].get('family')!r} evaluation, not {family!r}")
         with open_store(settings) as store:
-            if model:
+            if baselines_only:
+                if model or replayed is not None:
+                    raise InvalidInputError("--baselines-only plans without models: give it neither --model nor "
+                                            "--replay")
+                models = []
+            elif model:
                 models = [registry.get(store, v) for v in model]
             else:
                 models = []
@@ -82,7 +91,7 @@ def evaluate(
                 if replayed is not None:
                     params, evaluation = eval_outcomes.replay(store, replayed, models)
                 else:
-                    evaluation = run(store, params, models, show)
+                    evaluation = run(store, params, models, show, baselines_only)
             summaries = summarise(evaluation.runs, models)
             elapsed = time.perf_counter() - started
             wall_s, replay_s = (elapsed, None) if replayed is None else (float(replayed.get("wall_s", 0.0)), elapsed)

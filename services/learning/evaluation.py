@@ -334,12 +334,15 @@ def predictions_of(
 
 
 def run(
-    store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None
+    store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None,
+    baselines_only: bool = False,
 ) -> Evaluation:
     """Sample held-out scenes, predict with every model, plan every candidate ``repeats`` times (the
     planner's kernels compiled first, so no attempt's time includes compiling them); scenes whose first
-    repeat plans fewer than ``min_valid`` candidates are replaced."""
-    check_models(models)
+    repeat plans fewer than ``min_valid`` candidates are replaced. ``baselines_only``: no model is needed,
+    the untrained baselines alone rank the attempts (models can rank them later by a replay)."""
+    if not baselines_only:
+        check_models(models)
     ranker = Ranker(store)
     done = 0
     runs: list[ConfigurationRun] = []

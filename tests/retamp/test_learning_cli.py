@@ -124,6 +124,31 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     assert res.exit_code == 1 and "does not match them one to one" in _flat(res.output)
 
 
+def test_evaluate_plans_with_baselines_alone_and_a_model_ranks_the_attempts_later(tmp_path: Path) -> None:
+    data = _filled(tmp_path)
+    out = tmp_path / "eval"
+    common = ["evaluate", "--family", "conveyor", "--configs", "1", "--candidates", "3", "--repeats", "1",
+              "--sequence-budget-s", "2", "--min-valid", "0", "--data", str(data)]
+    res = runner.invoke(app, [*common, "--out", str(out)])
+    assert res.exit_code == 1 and "no model to evaluate" in _flat(res.output)
+    res = runner.invoke(app, [*common, "--out", str(out), "--baselines-only"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["models"] == {} and set(summary["baseline"]["medians"]) >= {"spearman", "kendall"}
+    (run,) = json.loads((out / "outcomes.json").read_text())["configurations"]
+    assert set(run["predictions"]) == {BASELINE, JOINT_BASELINE, WAITING_BASELINE}
+    res = runner.invoke(app, [*common, "--out", str(out), "--baselines-only", "--replay", str(out)])
+    assert res.exit_code == 1 and "give it neither --model nor --replay" in _flat(res.output)
+    assert runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)]).exit_code == 0
+    res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--replay", str(out), "--out", str(tmp_path / "r"),
+                              "--data", str(data)])
+    assert res.exit_code == 0, res.output
+    replayed = json.loads((tmp_path / "r" / "summary.json").read_text())
+    (version,) = replayed["models"]
+    assert replayed["baseline"] == summary["baseline"]
+    assert replayed["models"][version]["per_configuration"][0]["configuration_id"] == run["configuration_id"]
+
+
 def test_evaluate_replaces_configurations_with_too_few_valid_plans_and_says_when_none_are_left(
     tmp_path: Path,
 ) -> None:
