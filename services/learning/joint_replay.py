@@ -17,7 +17,9 @@ The *waiting* replay (``waits=True``) adds what the free one leaves out, the arm
 motion is a straight joint move checked against the scene and the other robots' planned motions, started
 after the shortest of :data:`WAITS` that frees it, and the contact moves and dwells are checked as the
 planner checks them. A move that nothing frees (where the real planner has to search around a robot in the
-way, or gives up on a candidate) is made anyway and counted as *blocked*: ``w_blocked`` says how often the
+way, or gives up on a candidate) is made anyway and counted as *blocked*, unless the scene alone blocks it
+(a shelf level in the way: on shelf scenes most straight moves that no wait frees are such, and counting
+them drowned the robots' interference): ``w_blocked`` says how often the
 sequence runs into another robot, ``wspan`` how long it takes with the waits. Failing a sequence at its
 first blocked move instead made the replay fail every candidate of most held-out husky configurations,
 where the real planner found detours for a third of them, and so told those candidates apart by nothing.
@@ -70,7 +72,10 @@ def _straight_motion(query: MotionQuery) -> NDArray[np.float64]:
 
 def _waiting_motion(query: MotionQuery) -> NDArray[np.float64] | None:
     """The straight joint move to the nearest goal after the shortest wait in :data:`WAITS` that leaves the
-    whole of it (the wait too) free of the scene and the other robots' planned motions; ``None`` if none does."""
+    whole of it (the wait too) free of the scene and the other robots' planned motions; ``None`` (blocked) if
+    none does. A move that the scene alone blocks is made at once: what goes around the scene is the
+    planner's search, which neither replay times, and what the waits and the blocked count measure is the
+    other robots."""
     from services.collision.kernels import path_valid
     from services.planning.fast_checker import FastChecker
 
@@ -83,6 +88,8 @@ def _waiting_motion(query: MotionQuery) -> NDArray[np.float64] | None:
             path = np.ascontiguousarray(np.concatenate([np.repeat(straight[:1], wait, axis=0), straight]))
             if path_valid(world, query.r, path, float(query.t_start), checker.timeline):
                 return path
+        if not path_valid(world, query.r, straight, float(query.t_start), checker.nobody):
+            return straight  # the scene blocks it, not a robot: the planner's detour, left out as the free replay does
     return None
 
 

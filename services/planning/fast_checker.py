@@ -35,6 +35,8 @@ class FastChecker:
         self._timeline: Timeline = empty_timeline(self.world, 512)
         self._synced = True
         self._static: Timeline = empty_timeline(self.world, 1)
+        self.nobody: Timeline = empty_timeline(self.world, 1)
+        """A timeline with no robot in it: the scene alone."""
         self.state: PlanState | None = None
         self.checks = 0
         self._min_link = self.world.box_min_link.copy()

@@ -138,3 +138,23 @@ def test_the_two_replays_of_a_scene_share_its_candidates(husky: tuple[SceneConfi
     np.testing.assert_array_equal([waiting.makespan(s) for s in seqs], [alone.makespan(s) for s in seqs])
     with pytest.raises(ValueError, match="one scene"):
         JointReplay(sample("husky", 6), like=free)
+
+
+def test_a_move_that_the_scene_alone_blocks_is_made_at_once_not_counted_as_blocked() -> None:
+    from services.collision.kernels import path_valid
+    from services.planning.motion import MotionQuery, densify
+
+    scene = sample("shelf", 3)
+    planner = JointReplay(scene, waits=True).planner
+    checker = planner.checker
+    checker.reset(planner.initial)
+    rng = np.random.default_rng(0)
+    alone = [q for q in rng.uniform(-np.pi, np.pi, (400, 6)) if checker.free(0, q, 0.0, alone=True)]
+    through_the_scene = next(
+        (a, b) for a, b in zip(alone[::2], alone[1::2], strict=False)
+        if not path_valid(checker.world, 0, densify(np.array([a, b]), planner.vmax[0]), 0.0, checker.nobody)
+    )
+    a, b = through_the_scene
+    path = joint_replay._waiting_motion(MotionQuery(checker, 0, a, 0, b[None], planner.vmax[0]))
+    assert path is not None  # made, and so not counted as blocked
+    np.testing.assert_array_equal(path, densify(np.array([a, b]), planner.vmax[0]))  # at once: no wait
