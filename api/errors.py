@@ -16,10 +16,12 @@ from starlette.exceptions import HTTPException
 from retamp.errors import InfeasibleSceneError, InvalidInputError, RetampError, SamplingError
 from services.dataset.errors import CorruptDataError, DatasetError, NotFoundError
 from services.dataset.jobs import JobStateError
+from services.learning.errors import StaleFeaturesError
 
 STATUS: tuple[tuple[type[Exception], int], ...] = (
     (NotFoundError, 404),
     (JobStateError, 409),
+    (StaleFeaturesError, 409),
     (InvalidInputError, 422),
     (InfeasibleSceneError, 422),
     (SamplingError, 422),

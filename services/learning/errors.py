@@ -27,3 +27,7 @@ class ModelNotFoundError(ModelError, LookupError):
 
 class ModelIntegrityError(ModelError):
     """A weights file that is missing or whose sha256 does not match the registry: never loaded."""
+
+
+class StaleFeaturesError(ModelError):
+    """A model trained on columns whose meaning has changed since: it would rank by inputs it never saw."""

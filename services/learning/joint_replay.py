@@ -49,6 +49,10 @@ task row."""
 WAIT_COLUMNS: tuple[str, ...] = ("wspan", "w_blocked")
 """``wspan``: the waiting replay's makespan (steps; :data:`FAILED_STEPS` where the free replay finds no way);
 ``w_blocked``: how many of its moves no wait freed (0 where it finds no way). The same on every task row."""
+WAIT_REVISION = 2
+"""Revision of what :data:`WAIT_COLUMNS` mean, stored with every model trained on them: a model is refused a
+ranking by another revision's columns. 2: a move that the scene alone blocks is made at once and not counted
+in ``w_blocked`` (1 counted it)."""
 BLOCKED = " (blocked)"
 """Appended to the label of an action the waiting replay made although nothing freed it."""
 WAITS = (0, 5, 10, 20, 40, 80)

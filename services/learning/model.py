@@ -46,6 +46,10 @@ class Architecture:
     prior_also: tuple[int, ...] = ()
     """More input columns of the prior's linear function (with ``prior_column``)."""
 
+    wait_revision: int | None = None
+    """:data:`~services.learning.joint_replay.WAIT_REVISION` of the waiting replay's columns it was trained on
+    (None: it has none; a stored model that says nothing predates the stamp, so it is revision 1)."""
+
     def __post_init__(self) -> None:
         if self.prior_also and self.prior_column is None:
             raise ValueError("prior_also extends prior_column, which is not set")
@@ -55,7 +59,7 @@ class Architecture:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Architecture:
-        return cls(**{**data, "prior_also": tuple(data.get("prior_also", ()))})
+        return cls(**{"wait_revision": 1, **data, "prior_also": tuple(data.get("prior_also", ()))})
 
     @property
     def prior_columns(self) -> tuple[int, ...]:

@@ -22,8 +22,10 @@ from schemas.records import ModelRecord
 from services.dataset.store import DatasetStore
 from services.learning import registry
 from services.learning.candidates import check_covers, held_objects, sample_candidates, sequence_space
+from services.learning.errors import StaleFeaturesError
 from services.learning.features import check_fits, encode, kind_of_width
 from services.learning.inference import FrozenModel
+from services.learning.joint_replay import WAIT_REVISION
 from services.learning.model import MakespanModel
 from services.learning.scopes import UNIFIED, check_scope, is_unified
 from services.learning.targets import unscale
@@ -129,6 +131,12 @@ class Ranker:
         net = self.frozen(record)
         unified = is_unified(record.scope)
         with_derived, joint, waits = kind_of_width(net.arch.n_features, unified)
+        if waits and net.arch.wait_revision != WAIT_REVISION:
+            raise StaleFeaturesError(
+                f"model {record.version} was trained on revision {net.arch.wait_revision} of the waiting replay's "
+                f"columns, which this version computes as revision {WAIT_REVISION}; train a new one with "
+                f"`retamp train --scope {record.scope} --joint-replay --waiting-replay`"
+            )
         features = encode(scene, sequences, unified, with_derived, checked=checked, joint=joint, waits=waits)
         if torch.get_num_threads() != self.threads:
             torch.set_num_threads(self.threads)

@@ -25,6 +25,7 @@ from retamp.errors import InvalidInputError
 from services.learning.dataset import Split, TrainingData
 from services.learning.defaults import DISTILL_CANDIDATES, ENSEMBLE_MEMBERS
 from services.learning.features import columns, concat, encode
+from services.learning.joint_replay import WAIT_REVISION
 from services.learning.model import Architecture, MakespanEnsemble, MakespanModel, MakespanNet
 from services.learning.rank_metrics import kendall, pair_accuracy, spearman
 from services.learning.scopes import is_unified
@@ -213,7 +214,8 @@ def train(split: Split, params: TrainParams, progress: ProgressFn | None = None)
         if params.waiting_replay and params.waiting_prior:
             prior_also = (names.index("wspan"), names.index("w_blocked"))
     arch = Architecture(n_features=width, d_model=params.d_model, heads=params.heads, layers=params.layers,
-                        feedforward=2 * params.d_model, prior_column=prior, prior_also=prior_also)
+                        feedforward=2 * params.d_model, prior_column=prior, prior_also=prior_also,
+                        wait_revision=WAIT_REVISION if params.waiting_replay else None)
     per_member = math.ceil(len(split.train) / params.batch_size) * params.epochs
     fits = []
     for m in range(params.members):

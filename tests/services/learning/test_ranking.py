@@ -8,7 +8,8 @@ from retamp.errors import InvalidInputError, UnknownNameError
 from schemas import Sequence, Task
 from schemas.records import ConfigurationRecord, ModelRecord
 from services.dataset.store import DatasetStore
-from services.learning.errors import NoActiveModelError
+from services.learning.errors import NoActiveModelError, StaleFeaturesError
+from services.learning.joint_replay import WAIT_REVISION
 from services.learning.ranking import Ranker
 from tests.services.learning import factory
 
@@ -108,6 +109,7 @@ def test_a_model_trained_with_the_replays_ranks_with_them(
     arch = ranker.net(model).arch
     assert arch.n_features == len(names) and arch.prior_column == names.index("jspan")
     assert arch.prior_also == ((names.index("wspan"), names.index("w_blocked")) if waits else ())
+    assert arch.wait_revision == (WAIT_REVISION if waits else None)
     scene = configs[0].scene_config()
     seqs = factory.sequences(("r0", "r1"), ("b0", "b1"))
     first = ranker.rank(scene, seqs, version=model.version)
@@ -115,6 +117,37 @@ def test_a_model_trained_with_the_replays_ranks_with_them(
     assert [r.predicted_makespan for r in Ranker(store).rank(scene, seqs, version=model.version).ranked] == [
         r.predicted_makespan for r in first.ranked
     ]
+
+
+def stale_waiting_model(store: DatasetStore, scope: str = "conveyor") -> ModelRecord:
+    """A registered model of the waiting replay's width, stamped with an older revision of its columns."""
+    from services.learning import registry
+    from services.learning.features import columns
+    from services.learning.model import Architecture, MakespanNet
+
+    arch = Architecture(n_features=len(columns(False, True, True, True)), d_model=16, heads=2, feedforward=32,
+                        head_hidden=8, wait_revision=WAIT_REVISION - 1)
+    return registry.register(store, MakespanNet(arch), scope, objective="mse", metrics={}, data_summary={},
+                             plans_seen=0)
+
+
+def test_a_model_trained_on_another_revision_of_the_waiting_columns_is_refused(
+    store: DatasetStore, configs: list[ConfigurationRecord]
+) -> None:
+    model = stale_waiting_model(store)
+    with pytest.raises(StaleFeaturesError, match=f"revision {WAIT_REVISION - 1} .* revision {WAIT_REVISION};"
+                       " train a new one with `retamp train --scope conveyor --joint-replay --waiting-replay`"):
+        Ranker(store).rank(configs[0].scene_config(), factory.sequences(("r0", "r1"), ("b0", "b1")))
+    assert Ranker(store).record(model.version).active
+
+
+def test_a_stored_architecture_without_a_revision_predates_the_stamp() -> None:
+    from services.learning.model import Architecture
+
+    stored = Architecture(n_features=9).to_dict()
+    del stored["wait_revision"]
+    assert Architecture.from_dict(stored).wait_revision == 1
+    assert Architecture.from_dict(Architecture(n_features=9, wait_revision=2).to_dict()).wait_revision == 2
 
 
 def test_the_waiting_replay_needs_the_joint_one() -> None:
