@@ -56,9 +56,17 @@ def log_csv(log: Sequence[StepLog]) -> bytes:
     return buf.getvalue().encode()
 
 
-def loss_figure(log: Sequence[StepLog], title: str, path: Path) -> Path:
+def member_label(member: int, distilled: int | None) -> str:
+    """The legend entry of one network: a member of the ensemble, or the network distilled from them (whose
+    train losses are against the ensemble's predictions, its test losses against the plans, as the members')."""
+    if member == distilled:
+        return f"distilled from members 0–{member - 1} (train: vs their mean)"
+    return f"member {member}"
+
+
+def loss_figure(log: Sequence[StepLog], title: str, path: Path, distilled: int | None = None) -> Path:
     """Six panels: train MSE, train eq. 3.7 and 3.8, test eq. 3.7 and 3.8, test MSE; raw light, smoothed dark;
-    one colour per member of an ensemble."""
+    one colour per member of an ensemble (``distilled``: the member index of the network distilled from them)."""
     fig, axes = plt.subplots(2, 3, figsize=(14, 7))
     members = sorted({r.member for r in log})
     for ax, (split, key, label) in zip(axes.flat, PANELS, strict=True):
@@ -68,7 +76,8 @@ def loss_figure(log: Sequence[StepLog], title: str, path: Path) -> Path:
             values = [float(getattr(r, key)) for r in rows]
             light, dark = MEMBER_COLOURS[m % len(MEMBER_COLOURS)]
             ax.plot(steps, values, color=light, alpha=0.3, linewidth=1)
-            ax.plot(steps, smooth(values), color=dark, linewidth=1.5, label=f"member {m}" if len(members) > 1 else None)
+            legend = member_label(m, distilled) if len(members) > 1 else None
+            ax.plot(steps, smooth(values), color=dark, linewidth=1.5, label=legend)
         if len(members) > 1:
             ax.legend(fontsize=7)
         ax.set_title(label)
@@ -93,5 +102,6 @@ def write_training_logs(out_dir: Path, log: Sequence[StepLog], metrics: dict[str
     csv_path, json_path, png_path = out_dir / "metrics.csv", out_dir / "metrics.json", out_dir / "loss_curves.png"
     write_durable(csv_path, log_csv(log))
     write_durable(json_path, (json.dumps(json_safe(metrics), indent=2) + "\n").encode())
-    loss_figure(log, title, png_path)
+    distilled = max(r.member for r in log) if "distilled" in metrics and log else None
+    loss_figure(log, title, png_path, distilled)
     return [csv_path, json_path, png_path]
