@@ -58,11 +58,9 @@ def test_rank_orders_the_given_sequences(client: TestClient, trained: tuple[list
 
 
 def test_rank_with_a_model_of_stale_columns_is_409(settings: Settings, client: TestClient) -> None:
-    from tests.services.learning.test_ranking import stale_waiting_model
-
     with DatasetStore(settings) as store:
         configs = factory.fill(store, configs=2)
-        version = stale_waiting_model(store).version
+        version = factory.stale_waiting_model(store).version
     scene = configs[0].scene_config().model_dump(mode="json")
     res = client.post("/rank", json={"configuration": scene, "sequences": _sequences()})
     assert res.status_code == 409 and f"model {version} was trained on revision" in res.json()["detail"]

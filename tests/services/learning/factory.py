@@ -8,7 +8,7 @@ from __future__ import annotations
 import itertools
 
 from schemas import Sequence, Task
-from schemas.records import ConfigurationRecord, PlanRecord
+from schemas.records import ConfigurationRecord, ModelRecord, PlanRecord
 from services.dataset import PlanEntry
 from services.dataset.store import DatasetStore
 from tests.services.dataset import factory as f
@@ -54,3 +54,16 @@ def fill(store: DatasetStore, configs: int = 6, family: str = "conveyor") -> lis
         store.write_unit([config], entries)
         records.append(config)
     return records
+
+
+def stale_waiting_model(store: DatasetStore, scope: str = "conveyor") -> ModelRecord:
+    """A registered model of the waiting replay's width, stamped with an older revision of its columns."""
+    from services.learning import registry
+    from services.learning.features import columns
+    from services.learning.joint_replay import WAIT_REVISION
+    from services.learning.model import Architecture, MakespanNet
+
+    arch = Architecture(n_features=len(columns(False, True, True, True)), d_model=16, heads=2, feedforward=32,
+                        head_hidden=8, wait_revision=WAIT_REVISION - 1)
+    return registry.register(store, MakespanNet(arch), scope, objective="mse", metrics={}, data_summary={},
+                             plans_seen=0)

@@ -119,22 +119,10 @@ def test_a_model_trained_with_the_replays_ranks_with_them(
     ]
 
 
-def stale_waiting_model(store: DatasetStore, scope: str = "conveyor") -> ModelRecord:
-    """A registered model of the waiting replay's width, stamped with an older revision of its columns."""
-    from services.learning import registry
-    from services.learning.features import columns
-    from services.learning.model import Architecture, MakespanNet
-
-    arch = Architecture(n_features=len(columns(False, True, True, True)), d_model=16, heads=2, feedforward=32,
-                        head_hidden=8, wait_revision=WAIT_REVISION - 1)
-    return registry.register(store, MakespanNet(arch), scope, objective="mse", metrics={}, data_summary={},
-                             plans_seen=0)
-
-
 def test_a_model_trained_on_another_revision_of_the_waiting_columns_is_refused(
     store: DatasetStore, configs: list[ConfigurationRecord]
 ) -> None:
-    model = stale_waiting_model(store)
+    model = factory.stale_waiting_model(store)
     with pytest.raises(StaleFeaturesError, match=f"revision {WAIT_REVISION - 1} .* revision {WAIT_REVISION};"
                        " train a new one with `retamp train --scope conveyor --joint-replay --waiting-replay`"):
         Ranker(store).rank(configs[0].scene_config(), factory.sequences(("r0", "r1"), ("b0", "b1")))
