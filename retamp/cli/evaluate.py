@@ -33,8 +33,9 @@ def evaluate(
                           "cores: each attempt's compute time is measured on one core)")
     ] = 1,
     replay: Annotated[
-        Path | None, typer.Option(help="rank the attempts of an earlier evaluation (its --out folder) with the given "
-                          "models instead of planning; its parameters replace the planning options")
+        list[Path] | None, typer.Option(help="rank the attempts of an earlier evaluation (its --out folder) with the "
+                                "given models instead of planning; its parameters replace the planning options. "
+                                "Give it again to report several evaluations planned alike as one set")
     ] = None,
     baselines_only: Annotated[
         bool, typer.Option(help="plan with no model, ranking by the untrained baselines alone; models rank the "
@@ -44,7 +45,7 @@ def evaluate(
 ) -> None:
     """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best.
 
-    With --replay, nothing is planned: the earlier evaluation's attempts are ranked by the models."""
+    With --replay, nothing is planned: the earlier evaluations' attempts are ranked by the models."""
     from retamp.errors import InvalidInputError
     from services.dataset.store import open_store
     from services.learning import eval_outcomes, eval_report, registry
@@ -60,9 +61,11 @@ def evaluate(
     try:
         params = EvalParams(family=family, configs=configs, candidates=candidates, repeats=repeats, seed=seed,
                             sequence_budget_s=sequence_budget_s, min_valid=min_valid, workers=workers)
-        replayed = eval_outcomes.read(replay) if replay is not None else None
-        if replayed is not None and replayed["params"].get("family") != family:
-            raise InvalidInputError(f"{replay} holds a {replayed['params'].get('family')!r} evaluation, not {family!r}")
+        docs = [(folder, eval_outcomes.read(folder)) for folder in replay or []]
+        for folder, doc in docs:
+            if doc["params"].get("family") != family:
+                raise InvalidInputError(f"{folder} holds a {doc['params'].get('family')!r} evaluation, not {family!r}")
+        replayed = eval_outcomes.merge(docs) if docs else None
         with open_store(settings) as store:
             if baselines_only:
                 if model or replayed is not None:
@@ -95,7 +98,8 @@ def evaluate(
             summaries = summarise(evaluation.runs, models)
             elapsed = time.perf_counter() - started
             wall_s, replay_s = (elapsed, None) if replayed is None else (float(replayed.get("wall_s", 0.0)), elapsed)
-            files = eval_report.write(out, params, evaluation, summaries, training, wall_s, replay_s)
+            files = eval_report.write(out, params, evaluation, summaries, training, wall_s, replay_s,
+                                      None if replayed is None else replayed.get("sources"))
     except Exception as exc:
         handle_errors(exc)
     print_json(json_safe({

@@ -34,11 +34,19 @@ from services.learning.ranking import Ranker
 FILE = "outcomes.json"
 
 
-def to_json(params: EvalParams, evaluation: Evaluation, wall_s: float) -> dict[str, Any]:
-    """``wall_s``: the wall time of the evaluation that planned the attempts (kept through replays)."""
+COMPARABLE = ("family", "candidates", "repeats", "sequence_budget_s", "planner", "min_valid")
+"""Parameters that must agree for two evaluations' configurations to be measured as one set."""
+
+
+def to_json(
+    params: EvalParams, evaluation: Evaluation, wall_s: float, sources: list[dict[str, Any]] | None = None
+) -> dict[str, Any]:
+    """``wall_s``: the wall time of the evaluation that planned the attempts (kept through replays);
+    ``sources``: the evaluations a merged file was made of (see :func:`merge`)."""
     return {
         "params": params.__dict__,
         "wall_s": wall_s,
+        **({"sources": sources} if sources else {}),
         "skipped": [s.__dict__ for s in evaluation.skipped],
         "configurations": [
             {
@@ -68,6 +76,50 @@ def read(folder: Path) -> dict[str, Any]:
     if not isinstance(doc, dict) or not {"params", "configurations"} <= doc.keys():
         raise InvalidInputError(f"{path} is not an outcomes file of retamp evaluate (no params and configurations)")
     return doc
+
+
+def merge(docs: list[tuple[Path, dict[str, Any]]]) -> dict[str, Any]:
+    """One outcomes document holding the configurations of several evaluations (``(folder, document)``
+    pairs), so that one report gives the medians over all of them.
+
+    The evaluations must have been planned alike (:data:`COMPARABLE`), and no configuration may appear
+    twice: it would count twice in every median. The merged parameters take the first evaluation's seed;
+    ``sources`` names each evaluation with its seed, configurations and wall time."""
+    if len(docs) == 1:
+        return docs[0][1]
+    first_folder, first = docs[0]
+    sources: list[dict[str, Any]] = []
+    seen: dict[str, Path] = {}
+    for folder, doc in docs:
+        params = doc["params"]
+        for key in COMPARABLE:
+            if params.get(key) != first["params"].get(key):
+                raise InvalidInputError(
+                    f"{folder} was planned with {key}={params.get(key)!r} and {first_folder} with "
+                    f"{key}={first['params'].get(key)!r}; only evaluations planned alike "
+                    f"({', '.join(COMPARABLE)}) can be reported as one"
+                )
+        for c in doc["configurations"]:
+            cid = str(c.get("configuration_id"))
+            if cid in seen:
+                raise InvalidInputError(
+                    f"configuration {cid} is in both {seen[cid]} and {folder}; a configuration given twice would "
+                    "count twice in the medians"
+                )
+            seen[cid] = folder
+        sources += doc.get("sources") or [{
+            "folder": str(folder), "seed": params.get("seed"), "configs": len(doc["configurations"]),
+            "wall_s": float(doc.get("wall_s", 0.0)),
+        }]
+    configurations = [c for _, doc in docs for c in doc["configurations"]]
+    return {
+        "params": {**first["params"], "configs": len(configurations),
+                   "workers": max(int(doc["params"].get("workers", 1)) for _, doc in docs)},
+        "wall_s": sum(float(doc.get("wall_s", 0.0)) for _, doc in docs),
+        "sources": sources,
+        "skipped": [s for _, doc in docs for s in doc.get("skipped", [])],
+        "configurations": configurations,
+    }
 
 
 def replay(store: DatasetStore, doc: dict[str, Any], models: list[ModelRecord]) -> tuple[EvalParams, Evaluation]:

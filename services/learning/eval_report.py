@@ -111,9 +111,10 @@ def goals(summaries: list[ModelSummary]) -> dict[str, Any]:
 def write(
     out_dir: Path, params: EvalParams, evaluation: Evaluation, summaries: list[ModelSummary],
     training: dict[str, Any], wall_s: float, replay_s: float | None = None,
+    sources: list[dict[str, Any]] | None = None,
 ) -> list[Path]:
     """``wall_s``: the wall time of the planning; ``replay_s``: with ``--replay``, the time the models took to
-    rank the stored attempts (nothing was planned)."""
+    rank the stored attempts (nothing was planned); ``sources``: the evaluations whose attempts were merged."""
     runs = evaluation.runs
     files = []
     for i, run in enumerate(runs):
@@ -131,6 +132,7 @@ def write(
         "params": params.__dict__,
         "wall_s": round(wall_s, 1),
         "replay_s": None if replay_s is None else round(replay_s, 1),
+        **({"sources": sources} if sources else {}),
         "planning_s": round(sum(r.planning_s for r in runs), 1),
         "skipped_configurations": [s.__dict__ for s in evaluation.skipped],
         "configurations": [
@@ -155,7 +157,8 @@ def write(
     write_durable(path, report_md(summary).encode())
     files.append(path)
     path = out_dir / eval_outcomes.FILE
-    write_durable(path, (json.dumps(json_safe(eval_outcomes.to_json(params, evaluation, wall_s))) + "\n").encode())
+    outcomes = eval_outcomes.to_json(params, evaluation, wall_s, sources)
+    write_durable(path, (json.dumps(json_safe(outcomes)) + "\n").encode())
     files.append(path)
     return files
 
@@ -174,6 +177,7 @@ def report_md(summary: dict[str, Any]) -> str:
            f" These attempts were stored by that evaluation and ranked again by the models here in "
            f"{summary['replay_s']} s, planning nothing."),
         "",
+        *_sources_md(summary.get("sources")),
         *_skipped_md(summary["skipped_configurations"], p["min_valid"]),
         "## Training data",
         "",
@@ -209,6 +213,16 @@ def _row(label: str, objective: str, d: dict[str, float]) -> str:
         f"| {_f(d['time_to_best_s_predicted'])} | {_f(d['time_to_best_s_original'])} "
         f"| {_f(d['time_to_best_s_random'])} | {_f(d['speedup_of_medians'])} |"
     )
+
+
+def _sources_md(sources: list[dict[str, Any]] | None) -> list[str]:
+    if not sources:
+        return []
+    listed = "; ".join(
+        f"`{s['folder']}` (seed {s['seed']}, {s['configs']} configurations, {s['wall_s']:.0f} s wall)" for s in sources
+    )
+    return [f"The configurations come from {len(sources)} evaluations planned alike, reported here as one set: "
+            f"{listed}; the wall time above is their sum.", ""]
 
 
 def _skipped_md(skipped: list[dict[str, Any]], min_valid: int) -> list[str]:

@@ -149,6 +149,42 @@ def test_evaluate_plans_with_baselines_alone_and_a_model_ranks_the_attempts_late
     assert replayed["models"][version]["per_configuration"][0]["configuration_id"] == run["configuration_id"]
 
 
+def test_evaluations_planned_alike_are_reported_as_one_set(tmp_path: Path) -> None:
+    data = _filled(tmp_path)
+    common = ["evaluate", "--family", "conveyor", "--configs", "1", "--candidates", "3", "--repeats", "1",
+              "--sequence-budget-s", "2", "--min-valid", "0", "--baselines-only", "--data", str(data)]
+    first, second = tmp_path / "s0", tmp_path / "s1"
+    assert runner.invoke(app, [*common, "--out", str(first), "--seed", "0"]).exit_code == 0
+    assert runner.invoke(app, [*common, "--out", str(second), "--seed", "1"]).exit_code == 0
+    assert runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)]).exit_code == 0
+    merged = tmp_path / "both"
+    replay = ["evaluate", "--family", "conveyor", "--replay", str(first), "--replay", str(second), "--data", str(data)]
+    res = runner.invoke(app, [*replay, "--out", str(merged)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((merged / "summary.json").read_text())
+    parts = [json.loads((f / "summary.json").read_text()) for f in (first, second)]
+    assert [c["configuration_id"] for c in summary["configurations"]] == [
+        p["configurations"][0]["configuration_id"] for p in parts
+    ]
+    assert summary["params"]["configs"] == 2 and [s["seed"] for s in summary["sources"]] == [0, 1]
+    assert summary["wall_s"] == round(sum(p["wall_s"] for p in parts), 1)
+    assert summary["baseline"]["per_configuration"] == [p["baseline"]["per_configuration"][0] for p in parts]
+    assert "from 2 evaluations planned alike" in _flat((merged / "report.md").read_text())
+    again = tmp_path / "again"
+    res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--replay", str(merged), "--out", str(again),
+                              "--data", str(data)])
+    assert res.exit_code == 0, res.output
+    assert json.loads((again / "summary.json").read_text())["sources"] == summary["sources"]
+    res = runner.invoke(app, [*replay, "--replay", str(first), "--out", str(tmp_path / "x")])
+    assert res.exit_code == 1 and "would count twice in the medians" in _flat(res.output)
+    doc = json.loads((second / "outcomes.json").read_text())
+    doc["params"]["repeats"] = 2
+    (second / "outcomes.json").write_text(json.dumps(doc))
+    res = runner.invoke(app, [*replay, "--out", str(tmp_path / "x")])
+    assert res.exit_code == 1 and "planned with repeats=2" in _flat(res.output)
+    assert "only evaluations planned alike" in _flat(res.output) and not (tmp_path / "x").exists()
+
+
 def test_evaluate_replaces_configurations_with_too_few_valid_plans_and_says_when_none_are_left(
     tmp_path: Path,
 ) -> None:
