@@ -51,6 +51,7 @@ def evaluate(
     from services.learning import eval_outcomes, eval_report, registry
     from services.learning.baseline import BASELINES
     from services.learning.errors import NoActiveModelError
+    from services.learning.eval_checkpoint import Checkpoint
     from services.learning.evaluation import EvalParams, run, summarise, summarise_baseline, training_facts
     from services.learning.jsonable import json_safe
 
@@ -91,15 +92,22 @@ def evaluate(
                 def show(done: int, total: int, detail: str) -> None:
                     progress.update(bar, completed=done, total=total, description=detail)
 
+                checkpoint = None
                 if replayed is not None:
                     params, evaluation = eval_outcomes.replay(store, replayed, models)
                 else:
-                    evaluation = run(store, params, models, show, baselines_only)
+                    checkpoint = Checkpoint.open(out, params)
+                    if checkpoint.stored:
+                        err_console.print(f"going on with the partial evaluation in {checkpoint.path} "
+                                          f"({checkpoint.stored} configurations planned)")
+                    evaluation = run(store, params, models, show, baselines_only, checkpoint)
             summaries = summarise(evaluation.runs, models)
-            elapsed = time.perf_counter() - started
+            elapsed = time.perf_counter() - started + (0.0 if checkpoint is None else checkpoint.previous_wall_s)
             wall_s, replay_s = (elapsed, None) if replayed is None else (float(replayed.get("wall_s", 0.0)), elapsed)
             files = eval_report.write(out, params, evaluation, summaries, training, wall_s, replay_s,
                                       None if replayed is None else replayed.get("sources"))
+            if checkpoint is not None:
+                checkpoint.remove()
     except Exception as exc:
         handle_errors(exc)
     print_json(json_safe({

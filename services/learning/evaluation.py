@@ -22,7 +22,7 @@ import math
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from services.planning.registry import DEFAULT_PLANNER, get_planner
 from services.planning.task_plan import TaskPlanner
 from services.planning.warmup import ensure_compiled
 from services.scenes.sampling import sample
+
+if TYPE_CHECKING:
+    from services.learning.eval_checkpoint import Checkpoint
 
 ORDERS = ("predicted", "original", "random")
 HELD_OUT_SEED_BASE = 900_000_000
@@ -335,12 +338,14 @@ def predictions_of(
 
 def run(
     store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None,
-    baselines_only: bool = False,
+    baselines_only: bool = False, checkpoint: Checkpoint | None = None,
 ) -> Evaluation:
     """Sample held-out scenes, predict with every model, plan every candidate ``repeats`` times (the
     planner's kernels compiled first, so no attempt's time includes compiling them); scenes whose first
     repeat plans fewer than ``min_valid`` candidates are replaced. ``baselines_only``: no model is needed,
-    the untrained baselines alone rank the attempts (models can rank them later by a replay)."""
+    the untrained baselines alone rank the attempts (models can rank them later by a replay). With a
+    ``checkpoint``, the configurations an interrupted run planned are taken from it and each new one is
+    stored in it as it completes."""
     if not baselines_only:
         check_models(models)
     ranker = Ranker(store)
@@ -357,7 +362,9 @@ def run(
                      + (f" ({len(skipped)} skipped)" if skipped else ""))
 
     jobs = (SceneJob(i, scene, params) for i, scene in enumerate(held_out_scenes(store, params)))
-    for outcome in _outcomes(jobs, params.workers, tick):
+    outcomes = (_outcomes(jobs, params.workers, tick) if checkpoint is None
+                else checkpoint.outcomes(jobs, lambda rest: _outcomes(rest, params.workers, tick), tick))
+    for outcome in outcomes:
         if outcome.skipped is not None:
             skipped.append(outcome.skipped)
             continue

@@ -135,6 +135,14 @@ def test_evaluate_plans_with_baselines_alone_and_a_model_ranks_the_attempts_late
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["models"] == {} and set(summary["baseline"]["medians"]) >= {"spearman", "kendall"}
+    assert not (out / "outcomes.partial.json").exists()
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    (partial / "outcomes.partial.json").write_text(json.dumps(
+        {"params": {**summary["params"], "repeats": 4}, "wall_s": 1.0, "outcomes": []}
+    ))
+    res = runner.invoke(app, [*common, "--out", str(partial), "--baselines-only"])
+    assert res.exit_code == 1 and "holds a partial evaluation planned with repeats=4;" in _flat(res.output)
     (run,) = json.loads((out / "outcomes.json").read_text())["configurations"]
     assert set(run["predictions"]) == {BASELINE, JOINT_BASELINE, WAITING_BASELINE}
     res = runner.invoke(app, [*common, "--out", str(out), "--baselines-only", "--replay", str(out)])
