@@ -37,6 +37,16 @@ def _planning_recorded(monkeypatch: pytest.MonkeyPatch, stop_at: int | None = No
     return planned
 
 
+def _stopped_in_the_second_configuration(
+    store: DatasetStore, folder: Path, monkeypatch: pytest.MonkeyPatch
+) -> list[int]:
+    """An evaluation with its checkpoint in ``folder`` stopped while planning job 1; the jobs it planned."""
+    planned = _planning_recorded(monkeypatch, stop_at=1)
+    with pytest.raises(_StoppedError):
+        run(store, PARAMS, [], baselines_only=True, checkpoint=Checkpoint.open(folder, PARAMS))
+    return planned
+
+
 def _facts(e: Evaluation) -> list[Any]:
     return [(r.scene.content_hash(), [s.model_dump_json() for s in r.candidates],
              [[a.makespan for a in rep] for rep in r.attempts], [o.tolist() for o in r.random_orders])
@@ -46,10 +56,8 @@ def _facts(e: Evaluation) -> list[Any]:
 def test_a_stopped_evaluation_resumes_with_the_configurations_it_planned(
     store: DatasetStore, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    planned = _planning_recorded(monkeypatch, stop_at=1)
-    with pytest.raises(_StoppedError):
-        run(store, PARAMS, [], baselines_only=True, checkpoint=Checkpoint.open(tmp_path, PARAMS))
-    assert planned == [0] and Checkpoint.open(tmp_path, PARAMS).stored == 1
+    assert _stopped_in_the_second_configuration(store, tmp_path, monkeypatch) == [0]
+    assert Checkpoint.open(tmp_path, PARAMS).stored == 1
     stored = json.loads((tmp_path / FILE).read_text())["outcomes"][0]["attempts"]
 
     planned = _planning_recorded(monkeypatch)
@@ -71,9 +79,7 @@ def test_a_stopped_evaluation_resumes_with_the_configurations_it_planned(
 def test_a_partial_evaluation_of_other_parameters_is_refused_and_kept(
     store: DatasetStore, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    _planning_recorded(monkeypatch, stop_at=1)
-    with pytest.raises(_StoppedError):
-        run(store, PARAMS, [], baselines_only=True, checkpoint=Checkpoint.open(tmp_path, PARAMS))
+    _stopped_in_the_second_configuration(store, tmp_path, monkeypatch)
     before = (tmp_path / FILE).read_bytes()
     with pytest.raises(InvalidInputError, match="planned with repeats=2; run the same command to go on"):
         Checkpoint.open(tmp_path, replace(PARAMS, repeats=3))
@@ -86,9 +92,7 @@ def test_a_partial_evaluation_of_other_parameters_is_refused_and_kept(
 def test_configurations_no_longer_held_out_in_that_order_are_planned_again(
     store: DatasetStore, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    _planning_recorded(monkeypatch, stop_at=1)
-    with pytest.raises(_StoppedError):
-        run(store, PARAMS, [], baselines_only=True, checkpoint=Checkpoint.open(tmp_path, PARAMS))
+    _stopped_in_the_second_configuration(store, tmp_path, monkeypatch)
     doc = json.loads((tmp_path / FILE).read_text())
     doc["outcomes"][0]["configuration_id"] = "0" * 64  # as if the index now held the scene planned first
     (tmp_path / FILE).write_text(json.dumps(doc))
