@@ -21,7 +21,8 @@ from typing import Any
 from retamp.errors import InvalidInputError
 from schemas import Sequence
 from services.dataset.fsutil import write_durable
-from services.learning.evaluation import Attempt, EvalParams, SceneJob, SceneOutcome, Skipped
+from services.learning.eval_outcomes import attempts_from_json, attempts_to_json
+from services.learning.evaluation import EvalParams, SceneJob, SceneOutcome, Skipped
 from services.learning.jsonable import json_safe
 
 FILE = "outcomes.partial.json"
@@ -114,7 +115,7 @@ def _entry(outcome: SceneOutcome) -> dict[str, Any]:
         "configuration_id": outcome.job.scene.content_hash(),
         "candidates": [c.model_dump(mode="json") for c in outcome.candidates],
         "space_size": outcome.space_size,
-        "attempts": [[{"makespan": a.makespan, "compute_s": a.compute_s} for a in rep] for rep in outcome.attempts],
+        "attempts": attempts_to_json(outcome.attempts),
         "planning_s": outcome.planning_s,
         "skipped": None if outcome.skipped is None else outcome.skipped.__dict__,
     }
@@ -126,7 +127,7 @@ def _outcome(job: SceneJob, entry: dict[str, Any], path: Path) -> SceneOutcome:
             job,
             [Sequence.model_validate(c) for c in entry["candidates"]],
             int(entry["space_size"]),
-            [[Attempt(a["makespan"], float(a["compute_s"])) for a in rep] for rep in entry["attempts"]],
+            attempts_from_json(entry["attempts"]),
             float(entry["planning_s"]),
             None if entry.get("skipped") is None else Skipped(**entry["skipped"]),
         )

@@ -55,13 +55,23 @@ def to_json(
                 "space_size": r.space_size,
                 "planning_s": r.planning_s,
                 "candidates": [c.model_dump(mode="json") for c in r.candidates],
-                "attempts": [[{"makespan": a.makespan, "compute_s": a.compute_s} for a in rep] for rep in r.attempts],
+                "attempts": attempts_to_json(r.attempts),
                 "predictions": {version: p.tolist() for version, p in r.predictions.items()},
                 "random_orders": [o.tolist() for o in r.random_orders],
             }
             for r in evaluation.runs
         ],
     }
+
+
+def attempts_to_json(attempts: list[list[Attempt]]) -> list[list[dict[str, Any]]]:
+    """Every repeat's attempts, as outcomes files hold them."""
+    return [[{"makespan": a.makespan, "compute_s": a.compute_s} for a in rep] for rep in attempts]
+
+
+def attempts_from_json(raw: Any) -> list[list[Attempt]]:
+    """The attempts :func:`attempts_to_json` wrote; KeyError, TypeError or ValueError where they are not."""
+    return [[Attempt(a["makespan"], float(a["compute_s"])) for a in rep] for rep in raw]
 
 
 def read(folder: Path) -> dict[str, Any]:
@@ -149,7 +159,7 @@ def _stored_run(
     try:
         scene = SceneConfig.model_validate(c["scene"])
         candidates = [Sequence.model_validate(s) for s in c["candidates"]]
-        attempts = [[Attempt(a["makespan"], float(a["compute_s"])) for a in rep] for rep in c["attempts"]]
+        attempts = attempts_from_json(c["attempts"])
         orders = [np.asarray(o, dtype=np.int64) for o in c["random_orders"]]
         int(c["space_size"])
     except (KeyError, TypeError, ValueError) as exc:
