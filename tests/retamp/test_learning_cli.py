@@ -175,7 +175,8 @@ def test_evaluations_planned_alike_are_reported_as_one_set(tmp_path: Path) -> No
         p["configurations"][0]["configuration_id"] for p in parts
     ]
     assert summary["params"]["configs"] == 2 and [s["seed"] for s in summary["sources"]] == [0, 1]
-    assert summary["wall_s"] == round(sum(p["wall_s"] for p in parts), 1)
+    planned_wall_s = [json.loads((f / "outcomes.json").read_text())["wall_s"] for f in (first, second)]
+    assert summary["wall_s"] == round(sum(planned_wall_s), 1)  # the sum of the unrounded wall times
     assert summary["baseline"]["per_configuration"] == [p["baseline"]["per_configuration"][0] for p in parts]
     assert "from 2 evaluations planned alike" in _flat((merged / "report.md").read_text())
     again = tmp_path / "again"
