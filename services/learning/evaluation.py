@@ -336,6 +336,16 @@ def predictions_of(
     return predictions
 
 
+def estimated_attempts(params: EvalParams, kept_attempts: list[int], skipped_attempts: int) -> int:
+    """How many attempts the whole evaluation will take, for its progress bar: those of the configurations
+    finished so far, and for each one still to plan the mean of the kept ones (``repeats × candidates``
+    before any, an upper bound: a configuration with fewer sequences than ``candidates`` plans them all)."""
+    per_configuration = (sum(kept_attempts) / len(kept_attempts) if kept_attempts
+                         else params.repeats * params.candidates)
+    still_to_plan = max(params.configs - len(kept_attempts), 0)
+    return skipped_attempts + sum(kept_attempts) + round(still_to_plan * per_configuration)
+
+
 def run(
     store: DatasetStore, params: EvalParams, models: list[ModelRecord], progress: ProgressFn | None = None,
     baselines_only: bool = False, checkpoint: Checkpoint | None = None,
@@ -352,12 +362,14 @@ def run(
     done = 0
     runs: list[ConfigurationRun] = []
     skipped: list[Skipped] = []
+    kept_attempts: list[int] = []
+    skipped_attempts = 0
 
     def tick() -> None:
         nonlocal done
         done += 1
         if progress is not None:
-            total = (params.configs + len(skipped)) * params.repeats * params.candidates
+            total = estimated_attempts(params, kept_attempts, skipped_attempts)
             progress(done, max(total, done), f"{len(runs)}/{params.configs} configurations planned"
                      + (f" ({len(skipped)} skipped)" if skipped else ""))
 
@@ -365,9 +377,12 @@ def run(
     outcomes = (_outcomes(jobs, params.workers, tick) if checkpoint is None
                 else checkpoint.outcomes(jobs, lambda rest: _outcomes(rest, params.workers, tick), tick))
     for outcome in outcomes:
+        planned = sum(len(repeat) for repeat in outcome.attempts)
         if outcome.skipped is not None:
             skipped.append(outcome.skipped)
+            skipped_attempts += planned
             continue
+        kept_attempts.append(planned)
         scene, candidates = outcome.job.scene, outcome.candidates
         predictions = predictions_of(ranker, models, scene, candidates)
         rng = np.random.default_rng([params.seed, outcome.job.index])

@@ -12,7 +12,7 @@ from retamp.errors import InvalidInputError
 from schemas import Sequence, Task
 from schemas.records import ModelRecord
 from services.dataset.store import DatasetStore
-from services.learning.evaluation import Attempt, ConfigurationRun, EvalParams, Evaluation, run
+from services.learning.evaluation import Attempt, ConfigurationRun, EvalParams, Evaluation, estimated_attempts, run
 from services.planning.warmup import compile_scene
 
 SCENE = compile_scene()
@@ -39,6 +39,14 @@ def test_two_workers_plan_the_same_configurations_as_one(store: DatasetStore, mo
     assert all(a.compute_s > 0 for r in two.runs for repeat in r.attempts for a in repeat)
     planned = sum(len(repeat) for r in two.runs for repeat in r.attempts)
     assert ticks == sorted(ticks) and ticks[-1] >= planned
+
+
+def test_progress_expects_the_kept_configurations_mean_for_those_still_to_plan() -> None:
+    params = replace(PARAMS, configs=5, candidates=100, repeats=10)
+    assert estimated_attempts(params, [], 0) == 5 * 1000
+    # two configurations of 12 and 30 sequences planned 10 times, one skipped after its first repeat of 8
+    assert estimated_attempts(params, [120, 300], 8) == 8 + 420 + 3 * 210
+    assert estimated_attempts(params, [120] * 5, 0) == 600
 
 
 def test_workers_out_of_range_are_refused() -> None:
