@@ -362,14 +362,14 @@ def run(
     done = 0
     runs: list[ConfigurationRun] = []
     skipped: list[Skipped] = []
-    kept_attempts: list[int] = []
-    skipped_attempts = 0
 
     def tick() -> None:
         nonlocal done
         done += 1
         if progress is not None:
-            total = estimated_attempts(params, kept_attempts, skipped_attempts)
+            kept = [sum(len(repeat) for repeat in r.attempts) for r in runs]
+            # a skipped configuration planned its candidates once, in its first repeat
+            total = estimated_attempts(params, kept, sum(s.candidates for s in skipped))
             progress(done, max(total, done), f"{len(runs)}/{params.configs} configurations planned"
                      + (f" ({len(skipped)} skipped)" if skipped else ""))
 
@@ -377,12 +377,9 @@ def run(
     outcomes = (_outcomes(jobs, params.workers, tick) if checkpoint is None
                 else checkpoint.outcomes(jobs, lambda rest: _outcomes(rest, params.workers, tick), tick))
     for outcome in outcomes:
-        planned = sum(len(repeat) for repeat in outcome.attempts)
         if outcome.skipped is not None:
             skipped.append(outcome.skipped)
-            skipped_attempts += planned
             continue
-        kept_attempts.append(planned)
         scene, candidates = outcome.job.scene, outcome.candidates
         predictions = predictions_of(ranker, models, scene, candidates)
         rng = np.random.default_rng([params.seed, outcome.job.index])
