@@ -131,7 +131,8 @@ def write(
         "family": params.family,
         "params": params.__dict__,
         "wall_s": round(wall_s, 1),
-        "replay_s": None if replay_s is None else round(replay_s, 1),
+        # a replay of a small evaluation takes milliseconds: tenths of a second would show it as 0.0
+        "replay_s": None if replay_s is None else round(replay_s, 3),
         **({"sources": sources} if sources else {}),
         "planning_s": round(sum(r.planning_s for r in runs), 1),
         "skipped_configurations": [s.__dict__ for s in evaluation.skipped],
