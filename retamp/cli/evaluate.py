@@ -52,7 +52,14 @@ def evaluate(
     from services.learning.baseline import BASELINES
     from services.learning.errors import NoActiveModelError
     from services.learning.eval_checkpoint import Checkpoint
-    from services.learning.evaluation import EvalParams, run, summarise, summarise_baseline, training_facts
+    from services.learning.evaluation import (
+        ORACLE,
+        EvalParams,
+        run,
+        summarise,
+        summarise_baseline,
+        training_facts,
+    )
     from services.learning.jsonable import json_safe
 
     settings = settings_for(data)
@@ -115,6 +122,7 @@ def evaluate(
         "skipped_configurations": len(evaluation.skipped),
         "models": {s.version: {"objective": s.objective, **s.medians()} for s in summaries},
         **{b.key: summarise_baseline(evaluation.runs, b.name).medians() for b in BASELINES},
+        "oracle": summarise_baseline(evaluation.runs, ORACLE).medians(),
         "goals": eval_report.goals(summaries),
         "files": [str(f) for f in files],
     }))

@@ -20,6 +20,7 @@ from services.learning import eval_outcomes
 from services.learning.baseline import BASELINES
 from services.learning.curves import save_png
 from services.learning.evaluation import (
+    ORACLE,
     ORDERS,
     ConfigurationRun,
     EvalParams,
@@ -123,8 +124,9 @@ def write(
                      f"objects), model {s.version} ({s.objective})")
             files.append(makespan_figure(run, s.version, title, out_dir / f"makespan_config{i}_{s.version}.png"))
     baselines = [summarise_baseline(runs, b.name) for b in BASELINES]
+    oracle = summarise_baseline(runs, ORACLE)
     held_out = f"{len(runs)} held-out configuration{'' if len(runs) == 1 else 's'}"
-    files.append(ranking_figure([*summaries, *baselines], f"{params.family}: {held_out}",
+    files.append(ranking_figure([*summaries, *baselines, oracle], f"{params.family}: {held_out}",
                                 out_dir / "ranking.png"))
     repeatability = [r.repeatability() for r in runs]
     summary = {
@@ -148,6 +150,7 @@ def write(
                                "per_configuration": s.per_configuration} for s in summaries},
         **{b.key: {"name": b.name, "medians": s.medians(), "per_configuration": s.per_configuration}
            for b, s in zip(BASELINES, baselines, strict=True)},
+        "oracle": {"name": ORACLE, "medians": oracle.medians(), "per_configuration": oracle.per_configuration},
         "goals": goals(summaries),
         "training": training,
     }
@@ -198,10 +201,14 @@ def report_md(summary: dict[str, Any]) -> str:
         lines.append(_row(f"`{version}`", m["objective"], m["medians"]))
     for b in BASELINES:
         lines.append(_row(f"baseline: {b.label}, untrained", "–", summary[b.key]["medians"]))
+    lines.append(_row("oracle: median planned makespan of the other repeats", "–", summary["oracle"]["medians"]))
     lines += ["", "The planner's own repeatability (median over configurations of ρ between one repeat's makespans "
               f"and the median of the others'): {_f(summary['median_repeat_spearman'])}.", "", "## Goals", ""]
     for version, g in summary["goals"].items():
         lines.append(f"- `{version}`: " + ", ".join(f"{k}: {_yes(v)}" for k, v in g.items()))
+    lines += ["", f"The oracle's order finds the best plan {_f(summary['oracle']['medians']['speedup_of_medians'])}× "
+              "sooner than random order: what any ranking can gain on these configurations, since even the "
+              "candidate best on the other repeats is not always best on this one."]
     lines += ["", "Time-to-best: compute time until a plan within 1 % of the repeat's best makespan is found, the "
               "median over repeats, then over configurations. ρ and τ compare predictions with each candidate's "
               "median planned makespan over repeats (candidates never planned left out).", ""]

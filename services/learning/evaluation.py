@@ -46,6 +46,10 @@ ORDERS = ("predicted", "original", "random")
 HELD_OUT_SEED_BASE = 900_000_000
 """Evaluation scenes come from seeds ``base + i``; generate jobs derive theirs from sha256 hashes."""
 MAX_SAMPLE_TRIES = 20
+ORACLE = "oracle"
+"""The name of the reference order no ranker can know in advance: per repeat, the candidates by their median
+planned makespan over the other repeats (never planned there: last). It says how much sooner than random
+order the best plan can be found at all, given the planner's scatter between repeats."""
 
 
 @dataclass(frozen=True)
@@ -119,9 +123,22 @@ class ConfigurationRun:
                 rhos.append(rho)
         return float(np.median(rhos)) if rhos else math.nan
 
+    def scores(self, version: str) -> np.ndarray:
+        """What ranks the candidates for ``version``: a model's or a baseline's predictions; for the oracle,
+        the planned medians themselves (its ρ and τ are 1 by definition)."""
+        return self.planned() if version == ORACLE else self.predictions[version]
+
+    def oracle_order(self, repeat: int) -> np.ndarray:
+        """The candidates by their median makespan over every repeat but ``repeat`` (with one repeat there is
+        nothing to know: the original order); a candidate never planned there comes last."""
+        others = _median_makespans(self.attempts[:repeat] + self.attempts[repeat + 1 :], len(self.candidates))
+        return np.argsort(others, kind="stable")
+
     def order(self, name: str, repeat: int, version: str | None = None) -> np.ndarray:
         if name == "predicted":
             assert version is not None
+            if version == ORACLE:
+                return self.oracle_order(repeat)
             return np.argsort(self.predictions[version], kind="stable")
         if name == "original":
             return np.arange(len(self.candidates))
@@ -146,7 +163,7 @@ class ConfigurationRun:
     def metrics(self, version: str) -> dict[str, Any]:
         planned = self.planned()
         known = ~np.isnan(planned)
-        pred = self.predictions[version]
+        pred = self.scores(version)
         out: dict[str, Any] = {
             "candidates": len(self.candidates),
             "planned_candidates": int(known.sum()),
@@ -423,8 +440,9 @@ def summarise(runs: list[ConfigurationRun], models: list[ModelRecord]) -> list[M
 
 
 def summarise_baseline(runs: list[ConfigurationRun], name: str = BASELINE) -> ModelSummary:
-    """The same measures for the order by an untrained proxy (:mod:`services.learning.baseline`)."""
-    s = ModelSummary(name, "baseline", "none")
+    """The same measures for the order by an untrained proxy (:mod:`services.learning.baseline`), or by the
+    :data:`ORACLE`."""
+    s = ModelSummary(name, "oracle" if name == ORACLE else "baseline", "none")
     s.per_configuration = [{"configuration_id": r.scene.content_hash(), **r.metrics(name)} for r in runs]
     return s
 

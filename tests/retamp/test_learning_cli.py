@@ -86,6 +86,8 @@ def test_evaluate_writes_figures_summary_and_report(tmp_path: Path) -> None:
     assert set(summary["joint_baseline"]["medians"]) == set(summary["models"][version]["medians"])
     assert set(summary["waiting_baseline"]["medians"]) == set(summary["models"][version]["medians"])
     assert "baseline: `wspan` waiting replay" in (out / "report.md").read_text()
+    assert set(summary["oracle"]["medians"]) == set(summary["models"][version]["medians"])
+    assert "oracle: median planned makespan of the other repeats" in (out / "report.md").read_text()
     assert "Training data" in (out / "report.md").read_text()
     assert list(out.glob("makespan_config0_*.png")) and (out / "ranking.png").stat().st_size > 0
     (run,) = json.loads((out / "outcomes.json").read_text())["configurations"]

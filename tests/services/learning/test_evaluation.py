@@ -6,13 +6,22 @@ import math
 from dataclasses import asdict, replace
 from typing import Any
 
+import numpy as np
 import pytest
 
 from retamp.errors import InvalidInputError
 from schemas import Sequence, Task
 from schemas.records import ModelRecord
 from services.dataset.store import DatasetStore
-from services.learning.evaluation import Attempt, ConfigurationRun, EvalParams, Evaluation, estimated_attempts, run
+from services.learning.evaluation import (
+    ORACLE,
+    Attempt,
+    ConfigurationRun,
+    EvalParams,
+    Evaluation,
+    estimated_attempts,
+    run,
+)
 from services.planning.warmup import compile_scene
 
 SCENE = compile_scene()
@@ -54,10 +63,27 @@ def test_workers_out_of_range_are_refused() -> None:
         replace(PARAMS, workers=0)
 
 
-def test_repeatability_compares_each_repeat_with_the_median_of_the_others() -> None:
-    def attempts(*makespans: int | None) -> list[Attempt]:
-        return [Attempt(m, 0.1) for m in makespans]
+def attempts(*makespans: int | None) -> list[Attempt]:
+    return [Attempt(m, 0.1) for m in makespans]
 
+
+def test_the_oracle_orders_each_repeat_by_the_median_of_the_other_repeats() -> None:
+    repeats = [attempts(40, 20, None, 10), attempts(30, 25, None, 12), attempts(35, 10, None, 50)]
+    run_ = ConfigurationRun(SCENE, FOUR, 4, repeats, {}, [np.arange(4)] * 3)
+    # repeat 0 by the medians of repeats 1 and 2 (32.5, 17.5, never planned, 31); repeat 2 by 0 and 1
+    assert run_.oracle_order(0).tolist() == [1, 3, 0, 2]
+    assert run_.oracle_order(2).tolist() == [3, 1, 0, 2]
+    assert run_.order("predicted", 1, ORACLE).tolist() == [1, 3, 0, 2]
+    metrics = run_.metrics(ORACLE)
+    assert metrics["spearman"] == pytest.approx(1.0) and metrics["planned_candidates"] == 3
+    # the best plan of every repeat comes second in the oracle's order; in the original order fourth, fourth, second
+    assert metrics["time_to_best_s_predicted"] == pytest.approx(0.2)
+    assert metrics["time_to_best_s_original"] == pytest.approx(0.4)
+    assert metrics["speedup_vs_random"] == pytest.approx(2.0)
+    assert ConfigurationRun(SCENE, FOUR, 4, repeats[:1], {}, []).oracle_order(0).tolist() == [0, 1, 2, 3]
+
+
+def test_repeatability_compares_each_repeat_with_the_median_of_the_others() -> None:
     same = [attempts(10, 20, 30, 40), attempts(11, 21, 29, 41), attempts(10, 22, 31, 39)]
     run_ = ConfigurationRun(SCENE, FOUR, 4, same, {}, [])
     assert run_.repeatability() == pytest.approx(1.0)
