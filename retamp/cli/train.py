@@ -48,6 +48,10 @@ def train(
                            "against the other robots and waiting for the way to clear (the arms' interference; "
                            "tens of ms more a sequence to rank)")
     ] = False,
+    anchored_prior: Annotated[
+        bool, typer.Option("--anchored-prior", help="start each network from the best linear fit of its makespan "
+                           "proxy (span, or jspan with --joint-replay) and learn only the correction")
+    ] = False,
     activate: Annotated[bool, typer.Option(help="make the new model the scope's active one")] = True,
     data: DataOption = None,
 ) -> None:
@@ -64,7 +68,7 @@ def train(
         params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
                              weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members,
                              distill_candidates=distill, failures_last=failures_last, joint_replay=joint_replay,
-                             waiting_replay=waiting_replay)
+                             waiting_replay=waiting_replay, anchored_prior=anchored_prior)
         with open_store(settings) as store, LoggedProgress(
             TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
             TimeElapsedColumn(), label="train", console=err_console, transient=True,

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
@@ -105,6 +106,24 @@ class MakespanNet(nn.Module):
         self.feature_mean.copy_(mean)
         self.feature_std.copy_(torch.where(std > 1e-6, std, torch.ones_like(std)))
         self.y_max.fill_(y_max)
+
+    def anchor_prior(self, x: Tensor, y: Tensor) -> None:
+        """Start from the prior alone: its linear function fitted by least squares to ``y`` (in the Tanh's
+        input) over the sequences ``x``, and the head's output layer at zero. The untrained network then
+        predicts what the proxy's best linear fit predicts, and training learns only the correction (on a few
+        dozen configurations a correction learned from random weights ranked below the untrained proxy)."""
+        if self.prior is None:
+            raise ValueError("the network has no prior to anchor")
+        z = ((x[:, 0] - self.feature_mean) / self.feature_std)[:, list(self.arch.prior_columns)]
+        design = np.hstack([z.double().numpy(), np.ones((len(z), 1))])
+        target = np.arctanh(y.double().clamp(-0.99, 0.99).numpy())
+        solution = np.linalg.lstsq(design, target, rcond=None)[0]
+        output: nn.Linear = self.head[-1]  # type: ignore[assignment]
+        with torch.no_grad():
+            self.prior.weight.copy_(torch.from_numpy(solution[:-1]).to(self.prior.weight.dtype).unsqueeze(0))
+            self.prior.bias.fill_(float(solution[-1]))
+            nn.init.zeros_(output.weight)
+            nn.init.zeros_(output.bias)
 
     def forward(self, x: Tensor, padding: Tensor) -> Tensor:
         """``x`` B×8×N_f, ``padding`` B×8 (True on padded rows) → B outputs in (−1, 1).

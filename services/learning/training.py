@@ -78,6 +78,10 @@ class TrainParams:
     waiting_prior: bool = True
     """With the waiting replay and the prior: the prior is a learned linear function of ``jspan``, ``wspan``
     and ``w_blocked`` (which replay ranks the scope better is learned), not of ``jspan`` alone."""
+    anchored_prior: bool = False
+    """With the prior: each network starts from the prior's least-squares fit to its targets, with the head's
+    output at zero (:meth:`~services.learning.model.MakespanNet.anchor_prior`), instead of from random
+    weights beside a prior at zero."""
     failures_last: bool = False
     """With the pairwise objective: the sequences the planner failed on, in configurations it also solved, are
     pairs too, each slower than every success of its configuration (what the evaluation's time-to-best
@@ -111,6 +115,8 @@ class TrainParams:
             raise InvalidInputError("joint_replay needs the derived columns (its columns follow them)")
         if self.waiting_replay and not self.joint_replay:
             raise InvalidInputError("waiting_replay needs joint_replay (its columns follow the joint replay's)")
+        if self.anchored_prior and not (self.with_derived and self.span_prior):
+            raise InvalidInputError("anchored_prior needs the prior (the derived columns and span_prior)")
 
 
 @dataclass(frozen=True)
@@ -333,6 +339,8 @@ def _fit(
     failures = _failure_rows(split.train) if params.failures_last and inputs is None else None
     if inputs is not None:
         x, padding, y, groups = inputs
+    if params.anchored_prior:
+        net.anchor_prior(x, y)
     optimizer = torch.optim.RAdam(net.parameters(), lr=params.lr, weight_decay=params.weight_decay,
                                   decoupled_weight_decay=True)
     steps_per_epoch = math.ceil(len(y) / params.batch_size)

@@ -73,3 +73,21 @@ def test_a_prior_of_several_columns_is_one_linear_function_of_them() -> None:
     assert torch.allclose(y, expected, atol=1e-6)
     with pytest.raises(ValueError, match="prior_also extends prior_column"):
         Architecture(n_features=width, prior_also=(0,))
+
+
+def test_an_anchored_prior_predicts_the_best_linear_fit_of_its_column() -> None:
+    width = len(columns(False, True))
+    net = MakespanNet(Architecture(n_features=width, prior_column=SPAN, prior_also=(0,)))
+    x, padding = _batch([3.0, 1.0, 2.0, 5.0, 4.0])
+    net.set_normalisation(torch.full((width,), 1.0), torch.full((width,), 2.0), 100.0)
+    # targets exactly linear in the standardised span, before the Tanh; column 0 adds nothing
+    z = (x[:, 0, SPAN] - 1.0) / 2.0
+    y = torch.tanh(0.4 * z - 0.2)
+    net.anchor_prior(x, y)
+    assert net.prior is not None
+    assert net.prior.weight[0, 0].item() == pytest.approx(0.4, abs=1e-4)
+    assert net.prior.weight[0, 1].item() == pytest.approx(0.0, abs=1e-4)
+    with torch.no_grad():
+        assert torch.allclose(net.eval()(x, padding), y, atol=1e-4)
+    with pytest.raises(ValueError, match="no prior to anchor"):
+        MakespanNet(Architecture(n_features=width)).anchor_prior(x, y)

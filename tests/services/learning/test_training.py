@@ -188,3 +188,27 @@ def test_the_unified_selection_score_weighs_each_family_alike() -> None:
     assert _score(out)[0] == pytest.approx(0.0)
     one_family = evaluate(Fixed(scaled[:12].astype(np.float32)), data.subset(np.arange(12)))  # type: ignore[arg-type]
     assert one_family["family_balanced_spearman"] == one_family["median_spearman"] == pytest.approx(1.0)
+
+
+def test_an_anchored_prior_starts_from_the_proxys_order(generated: DatasetStore) -> None:
+    """With a learning rate too small to change anything the kept network is the anchored one: its predictions
+    rise with the ``span`` proxy, the prior's one column, on every training plan."""
+    import numpy as np
+    import torch
+
+    from services.learning.features import columns
+    from services.learning.training import train
+
+    params = TrainParams(scope="conveyor", epochs=1, batch_size=8, d_model=16, layers=1, heads=2, members=1,
+                         lr=1e-12, anchored_prior=True)
+    split = dataset.split(dataset.load(generated, "conveyor"), params.seed)
+    result = train(split, params)
+    features = split.train.features
+    with torch.no_grad():
+        predicted = result.net(torch.from_numpy(features.x), torch.from_numpy(features.padding)).numpy()
+    span = features.x[:, 0, columns(False, True).index("span")]
+    order = np.argsort(span, kind="stable")
+    assert len(set(span.tolist())) >= 4 and np.all(np.diff(predicted[order]) >= -1e-6)
+    assert np.ptp(predicted) > 1e-3
+    with pytest.raises(Exception, match="anchored_prior needs the prior"):
+        TrainParams(scope="conveyor", with_derived=False, anchored_prior=True)
