@@ -25,6 +25,10 @@ def train(
     early_stop: Annotated[
         bool, typer.Option(help="keep the weights of the test evaluation with the best median ρ")
     ] = True,
+    stop_window: Annotated[
+        int, typer.Option("--stop-window", min=1, max=99, help="with early stopping: keep the weights at the centre of "
+                          "the run of this many successive test evaluations with the best mean ρ")
+    ] = 1,
     derived: Annotated[bool, typer.Option(help="add the derived load and travel columns to eq. 3.2's")] = True,
     seed: Annotated[int, typer.Option(min=0, help="seed of the split, the initial weights and the batches")] = 0,
     members: Annotated[
@@ -66,7 +70,8 @@ def train(
     try:
         check_scope(scope)
         params = TrainParams(scope=scope, epochs=epochs, batch_size=batch_size, objective=objective, lr=lr, seed=seed,
-                             weight_decay=weight_decay, early_stop=early_stop, with_derived=derived, members=members,
+                             weight_decay=weight_decay, early_stop=early_stop, stop_window=stop_window,
+                             with_derived=derived, members=members,
                              distill_candidates=distill, failures_last=failures_last, joint_replay=joint_replay,
                              waiting_replay=waiting_replay, anchored_prior=anchored_prior)
         with open_store(settings) as store, LoggedProgress(

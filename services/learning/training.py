@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
@@ -63,6 +64,10 @@ class TrainParams:
     heads: int = 4
     weight_decay: float = 1e-4
     early_stop: bool = True
+    stop_window: int = 1
+    """With ``early_stop``: the weights kept are those at the centre of the run of this many successive test
+    evaluations whose mean score is best (1: the single best evaluation). On a test set of a dozen
+    configurations one evaluation's ρ is noisy, and the best of a hundred of them is often a lucky early step."""
     with_derived: bool = True
     """Append the derived columns (per-robot loads and travel) to eq. 3.2's."""
     span_prior: bool = True
@@ -97,7 +102,7 @@ class TrainParams:
         if self.objective not in OBJECTIVES:
             raise InvalidInputError(f"unknown objective {self.objective!r}; known: {', '.join(OBJECTIVES)}")
         limits = {"epochs": (1, 10_000), "batch_size": (2, 4096), "evals_per_epoch": (1, 100), "threads": (1, 64),
-                  "layers": (1, 12), "heads": (1, 16), "members": (1, 16),
+                  "layers": (1, 12), "heads": (1, 16), "members": (1, 16), "stop_window": (1, 99),
                   "distill_candidates": (0, 1000)}
         for name, (lo, hi) in limits.items():
             value = getattr(self, name)
@@ -350,7 +355,7 @@ def _fit(
     initial = evaluate(net, split.test)
     log: list[StepLog] = [StepLog(0, 0, "test", initial["mse"], initial["avg_scaled"], initial["avg_normalized"],
                                   params.lr, member)]
-    best: tuple[tuple[float, float], int, dict[str, Any]] | None = None  # never the untrained weights
+    stopper = EarlyStop(params.stop_window)  # sees trained weights only, never the untrained ones
     step = 0
     for epoch in range(params.epochs):
         for rows_np in _batches(groups.numpy(), params.batch_size, rng):
@@ -383,15 +388,39 @@ def _fit(
                 test = evaluate(net, split.test)
                 log.append(StepLog(step, epoch, "test", test["mse"], test["avg_scaled"], test["avg_normalized"], lr,
                                    member))
-                if params.early_stop and (best is None or _score(test) > best[0]):
-                    best = (_score(test), step, copy.deepcopy(net.state_dict()))
+                if params.early_stop:
+                    stopper.see(_score(test), step, copy.deepcopy(net.state_dict()))
             progress(step, total, batch)
     kept = step
-    if params.early_stop and best is not None and best[1] != step:
-        net.load_state_dict(best[2])
-        kept = best[1]
+    if params.early_stop and (best := stopper.kept()) is not None and best[0] != step:
+        kept, state = best
+        net.load_state_dict(state)
     net.eval()
     return _Fit(net, log, initial, step, kept)
+
+
+class EarlyStop:
+    """Which of the test evaluations' weights to keep: the one at the centre of the run of ``window`` successive
+    evaluations whose mean score is best (with fewer evaluations than that, of all of them)."""
+
+    def __init__(self, window: int) -> None:
+        self.recent: deque[tuple[tuple[float, float], int, dict[str, Any]]] = deque(maxlen=window)
+        self.best: tuple[tuple[float, float], int, dict[str, Any]] | None = None
+
+    def see(self, score: tuple[float, float], step: int, state: dict[str, Any]) -> None:
+        self.recent.append((score, step, state))
+        if len(self.recent) == self.recent.maxlen and (self.best is None or self._mean() > self.best[0]):
+            self.best = (self._mean(), *self.recent[len(self.recent) // 2][1:])
+
+    def kept(self) -> tuple[int, dict[str, Any]] | None:
+        """The step and weights to keep (None before any evaluation)."""
+        if self.best is None and self.recent:
+            self.best = (self._mean(), *self.recent[len(self.recent) // 2][1:])
+        return None if self.best is None else (self.best[1], self.best[2])
+
+    def _mean(self) -> tuple[float, float]:
+        scores = [score for score, _, _ in self.recent]
+        return (float(np.mean([rho for rho, _ in scores])), float(np.mean([neg_mse for _, neg_mse in scores])))
 
 
 def _score(test: dict[str, float]) -> tuple[float, float]:

@@ -212,3 +212,20 @@ def test_an_anchored_prior_starts_from_the_proxys_order(generated: DatasetStore)
     assert np.ptp(predicted) > 1e-3
     with pytest.raises(Exception, match="anchored_prior needs the prior"):
         TrainParams(scope="conveyor", with_derived=False, anchored_prior=True)
+
+
+def test_a_stop_window_keeps_the_centre_of_the_best_run_of_evaluations_not_a_lucky_one() -> None:
+    from services.learning.training import EarlyStop
+
+    rhos = [0.9, 0.1, 0.1, 0.6, 0.7, 0.6, 0.2]
+    single, windowed = EarlyStop(1), EarlyStop(3)
+    for step, rho in enumerate(rhos, start=1):
+        for stopper in (single, windowed):
+            stopper.see((rho, -1.0), step, {"step": step})
+    assert single.kept() == (1, {"step": 1})
+    assert windowed.kept() == (5, {"step": 5})  # the mean of 0.6, 0.7, 0.6 is the best of any three in a row
+    short = EarlyStop(5)
+    assert short.kept() is None
+    for step, rho in enumerate(rhos[:3], start=1):
+        short.see((rho, -1.0), step, {"step": step})
+    assert short.kept() == (2, {"step": 2})
