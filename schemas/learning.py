@@ -105,6 +105,16 @@ class TrainRequest(_Strict):
         description="with joint_replay: add its timing with the motions checked against the other robots and "
         "waiting for the way to clear (the arms' interference; ranking then costs tens of ms more a sequence)",
     )
+    anchored_prior: bool = Field(
+        default=False,
+        description="start each network from the best linear fit of its makespan proxy (span, or jspan with "
+        "joint_replay) and learn only the correction",
+    )
+    stop_window: int = Field(
+        default=1, ge=1, le=99,
+        description="keep the weights at the centre of the run of this many successive test evaluations with the "
+        "best mean ρ (1: the single best evaluation)",
+    )
 
 
 class TrainQueued(BaseModel):

@@ -48,5 +48,5 @@ def train(request: TrainRequest, dispatcher: DispatcherDep) -> TrainQueued:
     if request.waiting_replay and not request.joint_replay:
         raise InvalidInputError("waiting_replay needs joint_replay: its columns follow the joint replay's")
     dispatcher.submit(TRAIN_TASK, request.scope, request.force, request.epochs, request.objective, uuid.uuid4().hex,
-                      request.joint_replay, request.waiting_replay)
+                      request.joint_replay, request.waiting_replay, request.anchored_prior, request.stop_window)
     return TrainQueued(scope=request.scope, queued=True, task=TRAIN_TASK)

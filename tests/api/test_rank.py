@@ -102,9 +102,13 @@ def test_models_registry_and_training_requests(
     assert recorder.sent[-1][1][5] is True and recorder.sent[-1][1][6] is False
     both = client.post("/models/train", json={"scope": "conveyor", "joint_replay": True, "waiting_replay": True},
                        headers=AUTH)
-    assert both.status_code == 202 and recorder.sent[-1][1][5:] == (True, True)
+    assert both.status_code == 202 and recorder.sent[-1][1][5:] == (True, True, False, 1)
+    anchored = client.post("/models/train", json={"scope": "conveyor", "anchored_prior": True, "stop_window": 5},
+                           headers=AUTH)
+    assert anchored.status_code == 202 and recorder.sent[-1][1][7:] == (True, 5)
+    assert client.post("/models/train", json={"stop_window": 0}, headers=AUTH).status_code == 422
     alone = client.post("/models/train", json={"scope": "conveyor", "waiting_replay": True}, headers=AUTH)
     assert alone.status_code == 422 and "needs joint_replay" in alone.text
-    assert len(recorder.sent) == 3
+    assert len(recorder.sent) == 4
     assert client.post("/models/train", json={"scope": "kitchen"}, headers=AUTH).status_code == 422
     assert client.post("/models/train", json={"objective": "l1"}, headers=AUTH).status_code == 422

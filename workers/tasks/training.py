@@ -27,7 +27,7 @@ RECENT_MODELS = 50
 @shared_task(name=TRAIN, bind=True, max_retries=0)
 def train(
     self: Task, scope: str, force: bool = False, epochs: int = 30, objective: str = "pairwise", request_id: str = "",
-    joint_replay: bool = False, waiting_replay: bool = False,
+    joint_replay: bool = False, waiting_replay: bool = False, anchored_prior: bool = False, stop_window: int = 1,
 ) -> str:
     """Returns the new model's version, ``"up to date"`` or the version an earlier delivery made."""
     app = cast(RetampCelery, self.app)
@@ -39,7 +39,7 @@ def train(
     if not force and not refit_due(store, scope, app.settings.retrain_threshold):
         return "up to date"
     params = TrainParams(scope=scope, epochs=epochs, objective=objective, joint_replay=joint_replay,
-                         waiting_replay=waiting_replay)
+                         waiting_replay=waiting_replay, anchored_prior=anchored_prior, stop_window=stop_window)
     try:
         outcome = train_and_register(store, params, request_id=request_id or None)
     except InvalidInputError as exc:
