@@ -4,8 +4,8 @@ Batches are drawn configuration by configuration (configurations shuffled, their
 cut into batches), so the pairwise objective sees pairs of one configuration in every batch. RAdam carries
 a weight decay; with ``early_stop`` the weights kept are those of the test evaluation with the best median
 per-configuration Spearman ρ (the unified model: the mean of the families' medians; ties: lower test MSE),
-and the metrics say at which step. The untrained weights are never kept, even where their ρ on a handful of
-test configurations happens to be the best.
+and the metrics say at which step. Random initial weights are never kept, even where their ρ on a handful of
+test configurations happens to be the best; an anchored prior's starting point (a least-squares fit) can be.
 Everything is seeded and runs on a fixed number of CPU threads, so a run is repeatable.
 """
 
@@ -355,7 +355,9 @@ def _fit(
     initial = evaluate(net, split.test)
     log: list[StepLog] = [StepLog(0, 0, "test", initial["mse"], initial["avg_scaled"], initial["avg_normalized"],
                                   params.lr, member)]
-    stopper = EarlyStop(params.stop_window)  # sees trained weights only, never the untrained ones
+    stopper = EarlyStop(params.stop_window)
+    if params.early_stop and params.anchored_prior:  # the proxy's fit is a model too: keep it where training hurts
+        stopper.see(_score(initial), 0, copy.deepcopy(net.state_dict()))
     step = 0
     for epoch in range(params.epochs):
         for rows_np in _batches(groups.numpy(), params.batch_size, rng):

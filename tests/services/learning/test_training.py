@@ -229,3 +229,16 @@ def test_a_stop_window_keeps_the_centre_of_the_best_run_of_evaluations_not_a_luc
     for step, rho in enumerate(rhos[:3], start=1):
         short.see((rho, -1.0), step, {"step": step})
     assert short.kept() == (2, {"step": 2})
+
+
+def test_an_anchored_start_is_kept_where_training_only_makes_it_worse(generated: DatasetStore) -> None:
+    """A learning rate of 1 throws the weights far off in the first steps; the anchored start (the proxy's
+    least-squares fit) ranks better than any of them and is kept, while random initial weights never are."""
+    from services.learning.training import train
+
+    split = dataset.split(dataset.load(generated, "conveyor"), 0)
+    base = TrainParams(scope="conveyor", epochs=1, batch_size=8, d_model=16, layers=1, heads=2, members=1, lr=1.0)
+    anchored = train(split, dataclasses.replace(base, anchored_prior=True))
+    assert anchored.metrics["kept_step"] == 0
+    assert anchored.metrics["test"]["mse"] == pytest.approx(anchored.metrics["initial_test"]["mse"])
+    assert train(split, base).metrics["kept_step"] >= 1
