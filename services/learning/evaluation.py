@@ -123,11 +123,6 @@ class ConfigurationRun:
                 rhos.append(rho)
         return float(np.median(rhos)) if rhos else math.nan
 
-    def scores(self, version: str) -> np.ndarray:
-        """What ranks the candidates for ``version``: a model's or a baseline's predictions; for the oracle,
-        the planned medians themselves (its ρ and τ are 1 by definition)."""
-        return self.planned() if version == ORACLE else self.predictions[version]
-
     def oracle_order(self, repeat: int) -> np.ndarray:
         """The candidates by their median makespan over every repeat but ``repeat`` (with one repeat there is
         nothing to know: the original order); a candidate never planned there comes last."""
@@ -163,7 +158,7 @@ class ConfigurationRun:
     def metrics(self, version: str) -> dict[str, Any]:
         planned = self.planned()
         known = ~np.isnan(planned)
-        pred = self.scores(version)
+        pred = planned if version == ORACLE else self.predictions[version]  # the oracle's ρ and τ are 1
         out: dict[str, Any] = {
             "candidates": len(self.candidates),
             "planned_candidates": int(known.sum()),
@@ -177,8 +172,9 @@ class ConfigurationRun:
                 best = self.best_of(r)
                 if best is None:
                     continue
-                times = [self.attempts[r][int(i)].compute_s for i in self.order(name, r, version)]
-                makespans = [self.attempts[r][int(i)].makespan for i in self.order(name, r, version)]
+                visited = [self.attempts[r][int(i)] for i in self.order(name, r, version)]
+                times = [a.compute_s for a in visited]
+                makespans = [a.makespan for a in visited]
                 found = time_to_best(makespans, times, float(best))
                 if found is not None:
                     ttb.append(found)
