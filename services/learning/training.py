@@ -411,8 +411,11 @@ class EarlyStop:
 
     def see(self, score: tuple[float, float], step: int, state: dict[str, Any]) -> None:
         self.recent.append((score, step, state))
-        if len(self.recent) == self.recent.maxlen and (self.best is None or self._mean() > self.best[0]):
-            self.best = (self._mean(), *self.recent[len(self.recent) // 2][1:])
+        if len(self.recent) < (self.recent.maxlen or 1):
+            return
+        mean = self._mean()
+        if self.best is None or mean > self.best[0]:
+            self.best = (mean, *self.recent[len(self.recent) // 2][1:])
 
     def kept(self) -> tuple[int, dict[str, Any]] | None:
         """The step and weights to keep (None before any evaluation)."""
