@@ -38,14 +38,15 @@ def evaluate(
                                 "Give it again to report several evaluations planned alike as one set")
     ] = None,
     baselines_only: Annotated[
-        bool, typer.Option(help="plan with no model, ranking by the untrained baselines alone; models rank the "
-                          "attempts later with --replay")
+        bool, typer.Option(help="rank by the untrained baselines alone, with no model: plan so, and let models "
+                          "rank the attempts later with --replay; or with --replay, report evaluations so")
     ] = False,
     data: DataOption = None,
 ) -> None:
     """Plan held-out candidates in predicted, original and random order; ρ, τ, regret and time-to-best.
 
-    With --replay, nothing is planned: the earlier evaluations' attempts are ranked by the models."""
+    With --replay, nothing is planned: the earlier evaluations' attempts are ranked by the models (with
+    --baselines-only, by the baselines alone)."""
     from retamp.errors import InvalidInputError
     from services.dataset.store import open_store
     from services.learning import eval_outcomes, eval_report, registry
@@ -76,9 +77,8 @@ def evaluate(
         replayed = eval_outcomes.merge(docs) if docs else None
         with open_store(settings) as store:
             if baselines_only:
-                if model or replayed is not None:
-                    raise InvalidInputError("--baselines-only plans without models: give it neither --model nor "
-                                            "--replay")
+                if model:
+                    raise InvalidInputError("--baselines-only ranks with no model: give it no --model")
                 models = []
             elif model:
                 models = [registry.get(store, v) for v in model]
@@ -101,7 +101,7 @@ def evaluate(
 
                 checkpoint = None
                 if replayed is not None:
-                    params, evaluation = eval_outcomes.replay(store, replayed, models)
+                    params, evaluation = eval_outcomes.replay(store, replayed, models, baselines_only)
                 else:
                     checkpoint = Checkpoint.open(out, params)
                     if checkpoint.stored:

@@ -132,9 +132,13 @@ def merge(docs: list[tuple[Path, dict[str, Any]]]) -> dict[str, Any]:
     }
 
 
-def replay(store: DatasetStore, doc: dict[str, Any], models: list[ModelRecord]) -> tuple[EvalParams, Evaluation]:
-    """The evaluation of ``doc`` with ``models``' predictions in place of the stored ones; nothing is planned."""
-    check_models(models)
+def replay(
+    store: DatasetStore, doc: dict[str, Any], models: list[ModelRecord], baselines_only: bool = False
+) -> tuple[EvalParams, Evaluation]:
+    """The evaluation of ``doc`` with ``models``' predictions in place of the stored ones; nothing is planned.
+    ``baselines_only``: no model is needed, the untrained baselines alone rank the attempts."""
+    if not baselines_only:
+        check_models(models)
     try:
         params = EvalParams(**doc["params"])
         skipped = [Skipped(**s) for s in doc.get("skipped", [])]

@@ -147,8 +147,13 @@ def test_evaluate_plans_with_baselines_alone_and_a_model_ranks_the_attempts_late
     assert res.exit_code == 1 and "holds a partial evaluation planned with repeats=4;" in _flat(res.output)
     (run,) = json.loads((out / "outcomes.json").read_text())["configurations"]
     assert set(run["predictions"]) == {BASELINE, JOINT_BASELINE, WAITING_BASELINE}
-    res = runner.invoke(app, [*common, "--out", str(out), "--baselines-only", "--replay", str(out)])
-    assert res.exit_code == 1 and "give it neither --model nor --replay" in _flat(res.output)
+    res = runner.invoke(app, [*common, "--out", str(tmp_path / "b"), "--baselines-only", "--replay", str(out)])
+    assert res.exit_code == 0, res.output
+    baselines_again = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert baselines_again["models"] == {} and baselines_again["baseline"] == summary["baseline"]
+    assert baselines_again["oracle"] == summary["oracle"]
+    res = runner.invoke(app, [*common, "--out", str(tmp_path / "x"), "--baselines-only", "--model", "v1"])
+    assert res.exit_code == 1 and "give it no --model" in _flat(res.output) and not (tmp_path / "x").exists()
     assert runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)]).exit_code == 0
     res = runner.invoke(app, ["evaluate", "--family", "conveyor", "--replay", str(out), "--out", str(tmp_path / "r"),
                               "--data", str(data)])
