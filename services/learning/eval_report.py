@@ -178,7 +178,8 @@ def report_md(summary: dict[str, Any]) -> str:
         f"{summary['wall_s']} s wall time"
         + (f" ({p['workers']} worker processes side by side)." if p.get("workers", 1) > 1 else ".")
         + ("" if summary.get("replay_s") is None else
-           f" These attempts were stored by that evaluation and ranked again by the models here in "
+           f" These attempts were stored by that evaluation and ranked again "
+           f"{'by the models' if summary['models'] else 'by the baselines alone'} here in "
            f"{summary['replay_s']} s, planning nothing."),
         "",
         *_sources_md(summary.get("sources")),

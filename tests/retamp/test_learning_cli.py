@@ -152,6 +152,7 @@ def test_evaluate_plans_with_baselines_alone_and_a_model_ranks_the_attempts_late
     baselines_again = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert baselines_again["models"] == {} and baselines_again["baseline"] == summary["baseline"]
     assert baselines_again["oracle"] == summary["oracle"]
+    assert "ranked again by the baselines alone here" in _flat((tmp_path / "b" / "report.md").read_text())
     res = runner.invoke(app, [*common, "--out", str(tmp_path / "x"), "--baselines-only", "--model", "v1"])
     assert res.exit_code == 1 and "give it no --model" in _flat(res.output) and not (tmp_path / "x").exists()
     assert runner.invoke(app, ["train", "--scope", "conveyor", *TINY, "--data", str(data)]).exit_code == 0
