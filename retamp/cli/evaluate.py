@@ -38,8 +38,9 @@ def evaluate(
                                 "Give it again to report several evaluations planned alike as one set")
     ] = None,
     baselines_only: Annotated[
-        bool, typer.Option(help="rank by the untrained baselines alone, with no model: plan so, and let models "
-                          "rank the attempts later with --replay; or with --replay, report evaluations so")
+        bool, typer.Option(help="rank by the untrained baselines alone, with no model: when planning, for models "
+                          "to rank the attempts later with --replay; with --replay, to report earlier evaluations "
+                          "without a model")
     ] = False,
     data: DataOption = None,
 ) -> None:
